@@ -1,0 +1,16 @@
+# core: pure C++ (signals, plant, control, backend, experiment). Links Eigen only.
+add_library(pealab_core STATIC
+  common/param_schema.cpp
+  signal/reference.cpp
+  plant/bouc_wen_hysteresis.cpp
+  plant/pea_stage.cpp
+  backend/simulated_stage.cpp
+  control/open_loop.cpp
+  control/registry.cpp
+  experiment/metrics.cpp
+  experiment/experiment.cpp
+  experiment/paper_scenarios.cpp
+)
+target_include_directories(pealab_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(pealab_core PUBLIC Eigen3::Eigen)
+target_compile_features(pealab_core PUBLIC cxx_std_20)

@@ -1,0 +1,107 @@
+#include "experiment/experiment.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "backend/simulated_stage.hpp"
+
+namespace pealab {
+
+const char* to_string(RunStatus s) noexcept {
+  switch (s) {
+    case RunStatus::kRunning: return "running";
+    case RunStatus::kCompleted: return "completed";
+    case RunStatus::kDiverged: return "diverged";
+    case RunStatus::kStopped: return "stopped";
+  }
+  return "unknown";
+}
+
+namespace {
+std::vector<std::string> channel_names(const Controller& c) {
+  std::vector<std::string> names{"t", "xd", "x", "x_true", "u", "e", "d"};
+  for (auto n : c.internal_names()) names.emplace_back(n);
+  return names;
+}
+
+std::unique_ptr<Controller> make_controller(const ControllerConfig& cc) {
+  const ControllerInfo* info = find_controller(cc.type);
+  if (!info) throw std::invalid_argument("unknown controller type '" + cc.type + "'");
+  if (cc.params.empty()) return info->create(default_params(*info));
+  if (cc.params.size() != info->schema.size())
+    throw std::invalid_argument("controller params do not match the schema of '" + cc.type + "'");
+  return info->create(cc.params);
+}
+
+std::unique_ptr<Backend> make_backend(const BackendConfig& bc) {
+  if (bc.type != "sim") throw std::invalid_argument("unknown backend type '" + bc.type + "'");
+  return std::make_unique<SimulatedStage>(bc.plant, bc.noise_std, bc.quantize);
+}
+}  // namespace
+
+Experiment::Experiment(const ExperimentConfig& cfg)
+    : cfg_(cfg),
+      backend_(make_backend(cfg.backend)),
+      controller_(make_controller(cfg.controller)),
+      reference_(cfg.reference),
+      trace_(channel_names(*controller_), static_cast<std::size_t>(cfg.total_steps())),
+      row_(trace_.channels().size(), 0.0),
+      settle_steps_(cfg.settle_steps()),
+      total_steps_(cfg.total_steps()) {
+  // PLANT.md §3: at rest in equilibrium for the held voltage DAC(xd(t_first) k/a).
+  const double t_first = -static_cast<double>(settle_steps_) * cfg_.dt;
+  const auto& p = cfg_.backend.plant;
+  const double u_hold = backend_->dac(reference_.at(t_first).xd * p[PeaStage::kK] / p[PeaStage::kA]);
+  backend_->reset(cfg_.seed, u_hold);
+  controller_->reset(cfg_.dt, u_hold);
+  if (total_steps_ == 0) status_ = RunStatus::kCompleted;
+}
+
+bool Experiment::diverge(const char* why) noexcept {
+  status_ = RunStatus::kDiverged;
+  reason_ = why;  // short literal: fits the small-string buffer, so no allocation
+  return false;
+}
+
+RunStatus Experiment::advance(std::int64_t max_steps) noexcept {
+  const auto& lim = cfg_.limits;
+  for (std::int64_t i = 0; i < max_steps && status_ == RunStatus::kRunning; ++i) {
+    const double t = static_cast<double>(done_ - settle_steps_) * cfg_.dt;
+    const double y = backend_->read();                        // 1. measure
+    const Setpoint r = reference_.at(t);
+    const double u_cmd = controller_->step({t, y}, r);        // 2. control
+    if (!std::isfinite(u_cmd)) { diverge("controller output is not finite"); break; }
+    if (std::abs(u_cmd) > lim.max_abs_u_cmd) { diverge("controller output beyond limits.max_abs_u_cmd"); break; }
+    const double u = backend_->write(u_cmd);                  // 3-4. DAC, hysteresis jump
+    double d = 0.0;
+    for (const auto& dist : cfg_.disturbances)
+      if (t >= dist.time) d += dist.amplitude;
+    row_[0] = t;
+    row_[1] = r.xd;
+    row_[2] = y;
+    row_[3] = backend_->true_position();
+    row_[4] = u;
+    row_[5] = y - r.xd;  // e = x - xd, measured (paper eq. 50)
+    row_[6] = d;
+    const auto internals = controller_->internals();
+    for (std::size_t j = 0; j < internals.size() && kFixedChannels + j < row_.size(); ++j)
+      row_[kFixedChannels + j] = internals[j];
+    trace_.push(row_);
+    backend_->advance(cfg_.dt, d);                            // 5. integrate the sample
+    ++done_;
+    if (!backend_->healthy()) { diverge("plant state is not finite"); break; }
+    const double x = backend_->true_position();  // NaN on hardware: the comparison is false
+    if (std::abs(x) > lim.max_abs_x) { diverge("position beyond limits.max_abs_x"); break; }
+    if (done_ >= total_steps_) status_ = RunStatus::kCompleted;
+  }
+  return status_;
+}
+
+Metrics Experiment::metrics(double from, double to) const noexcept {
+  return compute_metrics(trace_.channel(0), trace_.channel(1), trace_.channel(2), trace_.channel(4),
+                         from, to);
+}
+
+Metrics Experiment::metrics() const noexcept { return metrics(cfg_.metrics.from, cfg_.metrics.to); }
+
+}  // namespace pealab

@@ -1,0 +1,76 @@
+#pragma once
+// One experiment: Backend + Controller + Reference + Disturbances, stepped at dt. The loop is
+// allocation-free; storage is the preallocated TraceRecorder. No threads, clocks or I/O here:
+// the caller (CLI or server RunManager) decides pacing, stop requests and live tuning between
+// calls to advance().
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "backend/backend.hpp"
+#include "control/controller.hpp"
+#include "experiment/experiment_config.hpp"
+#include "experiment/metrics.hpp"
+#include "experiment/trace_recorder.hpp"
+#include "signal/reference.hpp"
+
+namespace pealab {
+
+enum class RunStatus { kRunning, kCompleted, kDiverged, kStopped };
+
+/// "running", "completed", "diverged", "stopped".
+const char* to_string(RunStatus s) noexcept;
+
+class Experiment {
+ public:
+  /// Builds everything and allocates the traces. Throws std::invalid_argument for an unknown
+  /// controller or backend type (the JSON edge rejects those first, with a field path).
+  explicit Experiment(const ExperimentConfig& cfg);
+
+  /// Real-time: runs up to `max_steps` more samples; returns the status afterwards.
+  RunStatus advance(std::int64_t max_steps) noexcept;
+  /// Runs to the end (or until divergence).
+  RunStatus run() noexcept { return advance(total_steps_); }
+  /// Ends the run as `stopped` (the samples so far are kept).
+  void stop() noexcept {
+    if (status_ == RunStatus::kRunning) status_ = RunStatus::kStopped;
+  }
+
+  RunStatus status() const noexcept { return status_; }
+  const std::string& divergence_reason() const noexcept { return reason_; }
+  std::int64_t steps_done() const noexcept { return done_; }
+  std::int64_t total_steps() const noexcept { return total_steps_; }
+  /// Time (s) of the next sample to run.
+  double time() const noexcept { return static_cast<double>(done_ - settle_steps_) * cfg_.dt; }
+
+  Controller& controller() noexcept { return *controller_; }
+  const Controller& controller() const noexcept { return *controller_; }
+  Backend& backend() noexcept { return *backend_; }
+  const TraceRecorder& trace() const noexcept { return trace_; }
+  const ExperimentConfig& config() const noexcept { return cfg_; }
+
+  /// Metrics over the configured window, from the recorded samples.
+  Metrics metrics() const noexcept;
+  /// Metrics over any window [from, to).
+  Metrics metrics(double from, double to) const noexcept;
+
+  /// Fixed channels recorded before the controller's internals.
+  static constexpr std::size_t kFixedChannels = 7;  // t, xd, x, x_true, u, e, d
+
+ private:
+  bool diverge(const char* why) noexcept;
+
+  ExperimentConfig cfg_;
+  std::unique_ptr<Backend> backend_;
+  std::unique_ptr<Controller> controller_;
+  Reference reference_;
+  TraceRecorder trace_;
+  std::vector<double> row_;  // one row of the trace, reused
+  std::int64_t settle_steps_, total_steps_;
+  std::int64_t done_ = 0;
+  RunStatus status_ = RunStatus::kRunning;
+  std::string reason_;
+};
+
+}  // namespace pealab

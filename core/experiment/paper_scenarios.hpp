@@ -1,0 +1,21 @@
+#pragma once
+// The paper's experiments as ready configs (PLANT.md §4; paper Sections 6.2.1-6.2.3).
+#include <string>
+#include <vector>
+
+#include "experiment/experiment_config.hpp"
+
+namespace pealab {
+
+/// One of the paper's scenarios with its controller left to the caller.
+struct Scenario {
+  std::string id;     ///< "sine_0.1hz", "sine_1hz", "sine_2hz", "sine_10hz", "hybrid_2+5hz"
+  std::string title;  ///< human title
+  ExperimentConfig config;  ///< controller = open_loop; metrics = the steady window of PLANT.md §4
+};
+
+/// The four sines (offset 5 um, amplitude 2 um; 0.1 Hz for 30 s, others 5 s) and the hybrid
+/// 2 + 5 Hz test with the +1 um input step at 2.5 s. Each with a 1 s settle at dt = 0.2 ms.
+std::vector<Scenario> paper_scenarios();
+
+}  // namespace pealab

@@ -1,0 +1,80 @@
+#include "plant/pea_stage.hpp"
+
+namespace pealab {
+
+namespace {
+constexpr std::array<ParamSpec, PeaStage::kParamCount> kSchema{{
+    {"m", "-", 1.0, 1e-6, 1e6, "effective mass (normalised; identified model x''+195.2x'+30515x=32064u)"},
+    {"b", "1/s", 195.2, 0.0, 1e6, "damping coefficient"},
+    {"k", "1/s^2", 30515.0, 1.0, 1e9, "stiffness coefficient"},
+    {"a", "um/(V s^2)", 32064.0, 1.0, 1e9, "electromechanical ratio; static gain dp = a/k"},
+    {"bw_A", "-", 0.2113, 0.0, 10.0, "Bouc-Wen A (scales the hysteretic part of dp*u)"},
+    {"bw_B", "1/V", 2.873, 0.0, 1000.0, "Bouc-Wen B"},
+    {"bw_G", "1/V", 1.1585, -1000.0, 1000.0, "Bouc-Wen Gamma"},
+    {"creep_g1", "-", 0.01577, 0.0, 0.5, "creep weight of the fast Kelvin-Voigt element"},
+    {"creep_tau1", "s", 0.2655, 1e-4, 1e5, "creep time constant of the fast element"},
+    {"creep_g2", "-", 0.01209, 0.0, 0.5, "creep weight of the slow Kelvin-Voigt element"},
+    {"creep_tau2", "s", 19.63, 1e-4, 1e5, "creep time constant of the slow element"},
+    {"u_min", "V", 0.0, -1000.0, 1000.0, "DAC output range, low end"},
+    {"u_max", "V", 10.0, -1000.0, 1000.0, "DAC output range, high end"},
+    {"dac_bits", "bit", 16.0, 1.0, 32.0, "DAC resolution"},
+    {"x_min", "um", 0.0, -1e4, 1e4, "ADC (sensor) range, low end"},
+    {"x_max", "um", 20.0, -1e4, 1e4, "ADC (sensor) range, high end"},
+    {"adc_bits", "bit", 16.0, 1.0, 32.0, "ADC resolution"},
+    {"nsub", "-", 1.0, 1.0, 100.0, "RK4 substeps per sample (1 is accurate to ~1e-8 um, PLANT.md §2)"},
+}};
+}  // namespace
+
+ParamSchema PeaStage::schema() noexcept { return kSchema; }
+
+PeaStage::Params PeaStage::default_params() noexcept {
+  Params p{};
+  for (std::size_t i = 0; i < kParamCount; ++i) p[i] = kSchema[i].default_value;
+  return p;
+}
+
+PeaStage::PeaStage(const Params& p) noexcept
+    : p_(p),
+      dp_(p[kA] / p[kK]),
+      inv_m_(1.0 / p[kM]),
+      inv_tau1_(1.0 / p[kTau1]),
+      inv_tau2_(1.0 / p[kTau2]),
+      nsub_(static_cast<int>(p[kNsub])),
+      hysteresis_(p[kBwA], p[kBwB], p[kBwG], p[kA] / p[kK]) {
+  if (nsub_ < 1) nsub_ = 1;
+}
+
+void PeaStage::reset_equilibrium(double u) noexcept {
+  u_ = u;
+  s_ << dp_ * u, 0.0, u, u;
+  hysteresis_.reset(0.0);
+}
+
+void PeaStage::apply_input(double u) noexcept {
+  hysteresis_.apply(u - u_);
+  u_ = u;
+}
+
+PeaStage::State PeaStage::rhs(const State& s, double d) const noexcept {
+  const double c = dp_ * (p_[kG1] * (s[2] - u_) + p_[kG2] * (s[3] - u_));
+  State ds;
+  ds[0] = s[1];
+  ds[1] = (-p_[kB] * s[1] - p_[kK] * s[0] + p_[kK] * (dp_ * u_ - hysteresis_.w() + c) + d) * inv_m_;
+  ds[2] = (u_ - s[2]) * inv_tau1_;
+  ds[3] = (u_ - s[3]) * inv_tau2_;
+  return ds;
+}
+
+// Classical RK4 with u, w and d held over the sample (PLANT.md §2 step 5).
+void PeaStage::integrate(double h_total, double d) noexcept {
+  const double h = h_total / nsub_;
+  for (int i = 0; i < nsub_; ++i) {
+    const State k1 = rhs(s_, d);
+    const State k2 = rhs(s_ + 0.5 * h * k1, d);
+    const State k3 = rhs(s_ + 0.5 * h * k2, d);
+    const State k4 = rhs(s_ + h * k3, d);
+    s_ += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+  }
+}
+
+}  // namespace pealab

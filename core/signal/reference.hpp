@@ -1,0 +1,52 @@
+#pragma once
+// Reference trajectories xd(t) with analytic first and second derivatives where they exist.
+// Convention (PLANT.md §4, §7): for t < 0 every reference holds its t = 0 value (the settle phase).
+#include <cstddef>
+#include <vector>
+
+namespace pealab {
+
+/// Desired position and its derivatives at one instant (um, um/s, um/s^2).
+struct Setpoint {
+  double xd = 0.0;
+  double xd_dot = 0.0;
+  double xd_ddot = 0.0;
+};
+
+/// One cosine component of a multisine.
+struct Tone {
+  double amplitude = 0.0;  ///< um
+  double frequency = 0.0;  ///< Hz
+};
+
+/// Typed description of a reference (validated at the JSON edge).
+struct ReferenceConfig {
+  enum class Type { kSine, kMultisine, kStep, kTriangle, kChirp, kSamples };
+  Type type = Type::kSine;
+  double amplitude = 2.0;   ///< um (sine, triangle, chirp)
+  double frequency = 1.0;   ///< Hz (sine, triangle); chirp start frequency
+  double frequency_end = 10.0;  ///< Hz, chirp end frequency
+  double sweep_time = 5.0;  ///< s, chirp sweep duration (frequency_end is held afterwards)
+  double offset = 5.0;      ///< um
+  std::vector<Tone> tones;  ///< multisine components
+  double initial = 3.0;     ///< um, step value before `time`
+  double final_value = 7.0; ///< um, step value from `time` on
+  double time = 0.0;        ///< s, step time
+  double sample_dt = 1e-3;  ///< s, samples reference spacing
+  std::vector<double> values;  ///< samples reference values (um), held between samples
+};
+
+/// Evaluates a ReferenceConfig. Built once per run; `at()` is allocation-free.
+class Reference {
+ public:
+  explicit Reference(ReferenceConfig cfg);
+  /// xd, xd', xd'' at time t (s).
+  Setpoint at(double t) const noexcept;
+  const ReferenceConfig& config() const noexcept { return cfg_; }
+
+ private:
+  Setpoint eval(double t) const noexcept;  // t >= 0
+  ReferenceConfig cfg_;
+};
+
+}  // namespace pealab

@@ -1,0 +1,10 @@
+# pealab on Debian 12: the same package list as the Makefile and CI.
+FROM debian:12
+WORKDIR /src
+COPY docker/install-deps.sh docker/install-deps.sh
+RUN bash docker/install-deps.sh
+COPY . .
+RUN make build
+EXPOSE 8080
+# Inside a container the server must listen beyond loopback, which requires a token file.
+CMD ["./build/pealab", "serve", "--listen", "0.0.0.0:8080", "--db", "/data/pealab.db", "--token-file", "/data/token"]

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# The one package list of pealab. Used by the Makefile, the Dockerfile and CI.
+# Installs (as root, with apt-get) only what is missing, so a second run costs a dpkg query.
+set -euo pipefail
+
+PACKAGES=(
+  build-essential cmake ninja-build pkg-config git ca-certificates
+  libeigen3-dev            # 3.4: core linear algebra (fixed-size types)
+  libboost-dev             # 1.74: Boost.Beast + Asio (header-only); do not mix with libboost1.81-dev
+  nlohmann-json3-dev       # 3.11: JSON at the server's edge
+  libsqlite3-dev sqlite3   # 3.40: RunStore
+  libcli11-dev             # CLI parsing for build/pealab
+  libspdlog-dev            # structured request logs
+  libmatio-dev             # MATLAB .mat trace export
+  libgtest-dev libgmock-dev googletest  # unit and integration tests
+  libbenchmark-dev         # Google Benchmark
+  chromium                 # headless browser for the Playwright tests (/usr/bin/chromium)
+  curl python3             # used by the server integration tests and the README examples
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+# Node.js and npm: the machine may ship them from elsewhere; only install Debian's if absent.
+if ! command -v node >/dev/null 2>&1; then missing+=(nodejs); fi
+if ! command -v npm >/dev/null 2>&1; then missing+=(npm); fi
+
+if [ ${#missing[@]} -eq 0 ]; then
+  exit 0
+fi
+echo "install-deps: installing ${missing[*]}"
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then
+  if command -v sudo >/dev/null 2>&1; then SUDO="sudo"; else
+    echo "install-deps: missing packages (${missing[*]}) and not root; install them or run as root" >&2
+    exit 1
+  fi
+fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"

@@ -1,0 +1,13 @@
+#pragma once
+// Each subcommand of build/pealab registers itself on the CLI11 app; main.cpp only wires them.
+#include <CLI/CLI.hpp>
+
+namespace pealab::cli {
+
+void add_run_command(CLI::App& app);
+void add_serve_command(CLI::App& app);
+
+/// Exit code for a bad config or bad arguments.
+inline constexpr int kExitBadInput = 2;
+
+}  // namespace pealab::cli

@@ -1,0 +1,78 @@
+// pealab run CONFIG.json [--trace out.csv]: one experiment, headless; prints one JSON object.
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "cli/commands.hpp"
+#include "experiment/experiment.hpp"
+#include "json/experiment_json.hpp"
+#include "json/trace_csv.hpp"
+
+namespace pealab::cli {
+
+namespace {
+struct RunOptions {
+  std::string config;
+  std::string trace;
+};
+
+std::string read_all(const std::string& path) {
+  if (path == "-") {
+    std::ostringstream os;
+    os << std::cin.rdbuf();
+    return os.str();
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw json::ConfigError("", "cannot read config file '" + path + "'");
+  std::ostringstream os;
+  os << in.rdbuf();
+  return os.str();
+}
+
+int run(const RunOptions& o) {
+  ExperimentConfig cfg;
+  try {
+    cfg = json::parse_experiment_text(read_all(o.config));
+  } catch (const json::ConfigError& e) {
+    std::cerr << "pealab run: bad config: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  Experiment exp(cfg);
+  exp.run();
+  nlohmann::json out = {{"name", cfg.name},
+                        {"status", to_string(exp.status())},
+                        {"metrics", json::to_json(exp.metrics())},
+                        {"steps", exp.steps_done()}};
+  if (exp.status() == RunStatus::kDiverged) out["reason"] = exp.divergence_reason();
+  if (!o.trace.empty()) {
+    std::ofstream f(o.trace);
+    if (!f) {
+      std::cerr << "pealab run: cannot write trace file '" << o.trace << "'\n";
+      return 1;
+    }
+    const auto& tr = exp.trace();
+    std::vector<std::span<const double>> cols;
+    for (std::size_t i = 0; i < tr.channels().size(); ++i) cols.push_back(tr.channel(i));
+    json::write_csv(f, tr.channels(), cols);
+    if (!f) {
+      std::cerr << "pealab run: error writing trace file '" << o.trace << "'\n";
+      return 1;
+    }
+  }
+  std::cout << out.dump() << "\n";
+  return 0;
+}
+}  // namespace
+
+void add_run_command(CLI::App& app) {
+  auto opts = std::make_shared<RunOptions>();
+  auto* cmd = app.add_subcommand("run", "Run one experiment headless and print its status and metrics as JSON");
+  cmd->add_option("config", opts->config, "experiment JSON file ('-' for stdin)")->required();
+  cmd->add_option("--trace", opts->trace, "write every recorded channel to this CSV file (header row, t in s)");
+  cmd->callback([opts] {
+    const int rc = run(*opts);
+    if (rc != 0) throw CLI::RuntimeError(rc);
+  });
+}
+
+}  // namespace pealab::cli

@@ -1,0 +1,346 @@
+#include "json/experiment_json.hpp"
+
+#include <cmath>
+#include <initializer_list>
+#include <sstream>
+#include <string_view>
+
+#include "control/controller.hpp"
+#include "experiment/experiment.hpp"
+
+namespace pealab::json {
+
+using nlohmann::json;
+
+namespace {
+
+std::string join(const std::string& path, std::string_view key) {
+  return path.empty() ? std::string(key) : path + "." + std::string(key);
+}
+
+std::string show(const json& v) {
+  std::string s = v.dump();
+  if (s.size() > 60) s = s.substr(0, 57) + "...";
+  return s;
+}
+
+std::string num(double v) {
+  std::ostringstream os;
+  os.precision(10);
+  os << v;
+  return os.str();
+}
+
+void require_object(const json& j, const std::string& path) {
+  if (!j.is_object()) throw ConfigError(path, "expected an object, got " + show(j));
+}
+
+// Unknown keys are errors: a typo must not silently fall back to a default.
+void check_keys(const json& j, const std::string& path, std::initializer_list<std::string_view> allowed) {
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    bool ok = false;
+    for (auto a : allowed) ok = ok || it.key() == a;
+    if (!ok) {
+      std::string list;
+      for (auto a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
+      throw ConfigError(join(path, it.key()), "unknown field (allowed: " + list + ")");
+    }
+  }
+}
+
+double number_value(const json& v, const std::string& path, double lo, double hi, std::string_view unit) {
+  std::string range = "[" + num(lo) + ", " + num(hi) + "]";
+  if (!unit.empty()) range.append(" ").append(unit);
+  if (!v.is_number()) {
+    std::string msg = "expected a number in ";
+    msg += range;
+    msg += ", got ";
+    msg += show(v);
+    throw ConfigError(path, msg);
+  }
+  const double x = v.get<double>();
+  if (!std::isfinite(x) || x < lo || x > hi)
+    throw ConfigError(path, show(v) + " is out of range; allowed " + range);
+  return x;
+}
+
+double number(const json& j, const std::string& path, std::string_view key, double def, double lo,
+              double hi, std::string_view unit) {
+  auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return def;
+  return number_value(*it, join(path, key), lo, hi, unit);
+}
+
+std::string string_field(const json& j, const std::string& path, std::string_view key, std::string def) {
+  auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return def;
+  if (!it->is_string()) throw ConfigError(join(path, key), "expected a string, got " + show(*it));
+  return it->get<std::string>();
+}
+
+bool bool_field(const json& j, const std::string& path, std::string_view key, bool def) {
+  auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return def;
+  if (!it->is_boolean()) throw ConfigError(join(path, key), "expected true or false, got " + show(*it));
+  return it->get<bool>();
+}
+
+const json& member(const json& j, std::string_view key) {
+  static const json kEmpty = json::object();
+  auto it = j.find(key);
+  return it == j.end() || it->is_null() ? kEmpty : *it;
+}
+
+ReferenceConfig parse_reference(const json& j, const std::string& path) {
+  require_object(j, path);
+  using T = ReferenceConfig::Type;
+  ReferenceConfig r;
+  const std::string type = string_field(j, path, "type", "sine");
+  const std::string tp = join(path, "type");
+  constexpr double kPos = 1e4;  // um: far beyond any stroke, keeps arithmetic sane
+  if (type == "sine" || type == "triangle") {
+    check_keys(j, path, {"type", "amplitude", "frequency", "offset"});
+    r.type = type == "sine" ? T::kSine : T::kTriangle;
+    r.amplitude = number(j, path, "amplitude", 2.0, 0.0, kPos, "um");
+    r.frequency = number(j, path, "frequency", 1.0, 1e-4, 1e4, "Hz");
+    r.offset = number(j, path, "offset", 5.0, -kPos, kPos, "um");
+  } else if (type == "multisine") {
+    check_keys(j, path, {"type", "offset", "tones"});
+    r.type = T::kMultisine;
+    r.offset = number(j, path, "offset", 5.5, -kPos, kPos, "um");
+    const json& tones = member(j, "tones");
+    const std::string tpath = join(path, "tones");
+    if (!tones.is_array() || tones.empty() || tones.size() > 64)
+      throw ConfigError(tpath, "expected an array of 1 to 64 {amplitude, frequency} objects");
+    for (std::size_t i = 0; i < tones.size(); ++i) {
+      const std::string p = tpath + "[" + std::to_string(i) + "]";
+      require_object(tones[i], p);
+      check_keys(tones[i], p, {"amplitude", "frequency"});
+      r.tones.push_back({number(tones[i], p, "amplitude", 0.0, 0.0, kPos, "um"),
+                         number(tones[i], p, "frequency", 1.0, 1e-4, 1e4, "Hz")});
+    }
+  } else if (type == "step") {
+    check_keys(j, path, {"type", "initial", "final", "time"});
+    r.type = T::kStep;
+    r.initial = number(j, path, "initial", 3.0, -kPos, kPos, "um");
+    r.final_value = number(j, path, "final", 7.0, -kPos, kPos, "um");
+    r.time = number(j, path, "time", 0.0, 0.0, 1e6, "s");
+  } else if (type == "chirp") {
+    check_keys(j, path, {"type", "amplitude", "offset", "f0", "f1", "sweep_time"});
+    r.type = T::kChirp;
+    r.amplitude = number(j, path, "amplitude", 2.0, 0.0, kPos, "um");
+    r.offset = number(j, path, "offset", 5.0, -kPos, kPos, "um");
+    r.frequency = number(j, path, "f0", 0.1, 0.0, 1e4, "Hz");
+    r.frequency_end = number(j, path, "f1", 10.0, 0.0, 1e4, "Hz");
+    r.sweep_time = number(j, path, "sweep_time", 5.0, 1e-3, 1e6, "s");
+  } else if (type == "samples") {
+    check_keys(j, path, {"type", "dt", "values"});
+    r.type = T::kSamples;
+    r.sample_dt = number(j, path, "dt", 1e-3, 1e-6, 1e3, "s");
+    const json& v = member(j, "values");
+    const std::string vpath = join(path, "values");
+    if (!v.is_array() || v.empty() || v.size() > 10'000'000)
+      throw ConfigError(vpath, "expected an array of 1 to 10000000 positions (um)");
+    r.values.reserve(v.size());
+    for (std::size_t i = 0; i < v.size(); ++i)
+      r.values.push_back(number_value(v[i], vpath + "[" + std::to_string(i) + "]", -kPos, kPos, "um"));
+  } else {
+    throw ConfigError(tp, "unknown reference type " + show(member(j, "type")) +
+                              " (allowed: sine, multisine, step, triangle, chirp, samples)");
+  }
+  return r;
+}
+
+}  // namespace
+
+json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+std::vector<double> parse_params(const json& j, ParamSchema schema, std::vector<double> base,
+                                 const std::string& path) {
+  if (j.is_null()) return base;
+  require_object(j, path);
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const auto idx = find_param(schema, it.key());
+    if (!idx) {
+      std::string list;
+      for (const auto& s : schema) list += (list.empty() ? "" : ", ") + std::string(s.name);
+      throw ConfigError(join(path, it.key()), "unknown parameter (allowed: " + list + ")");
+    }
+    const ParamSpec& s = schema[*idx];
+    base[*idx] = number_value(*it, join(path, it.key()), s.min, s.max, s.unit == "-" ? "" : s.unit);
+  }
+  return base;
+}
+
+ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
+  require_object(j, "");
+  check_keys(j, "", {"name", "duration", "settle", "dt", "seed", "backend", "reference", "disturbances",
+                     "controller", "metrics", "limits"});
+  ExperimentConfig c;
+  c.name = string_field(j, "", "name", "experiment");
+  if (c.name.size() > 200) throw ConfigError("name", "longer than 200 characters");
+  c.duration = number(j, "", "duration", 5.0, 0.0, 1e5, "s");
+  c.settle = number(j, "", "settle", 1.0, 0.0, 1e5, "s");
+  c.dt = number(j, "", "dt", 2e-4, 1e-6, 0.1, "s");
+  if (auto s = j.find("seed"); s != j.end() && !s->is_null()) {
+    if (!s->is_number_integer() || s->get<double>() < 0 || s->get<double>() > 9007199254740991.0)
+      throw ConfigError("seed", "expected an integer in [0, 9007199254740991], got " + show(*s));
+    c.seed = s->get<std::uint64_t>();
+  }
+  if (c.duration < c.dt)
+    throw ConfigError("duration", num(c.duration) + " is shorter than one sample (dt = " + num(c.dt) + " s)");
+
+  // backend
+  const json& b = member(j, "backend");
+  require_object(b, "backend");
+  check_keys(b, "backend", {"type", "plant", "noise_std", "quantize"});
+  c.backend.type = string_field(b, "backend", "type", "sim");
+  if (c.backend.type != "sim")
+    throw ConfigError("backend.type", "unknown backend " + show(b["type"]) + " (allowed: sim)");
+  {
+    const auto schema = PeaStage::schema();
+    auto defaults = PeaStage::default_params();
+    auto v = parse_params(member(b, "plant"), schema, std::vector<double>(defaults.begin(), defaults.end()),
+                          "backend.plant");
+    std::copy(v.begin(), v.end(), c.backend.plant.begin());
+    const auto& p = c.backend.plant;
+    if (p[PeaStage::kUMax] <= p[PeaStage::kUMin])
+      throw ConfigError("backend.plant.u_max", "must be greater than u_min (" + num(p[PeaStage::kUMin]) + ")");
+    if (p[PeaStage::kXMax] <= p[PeaStage::kXMin])
+      throw ConfigError("backend.plant.x_max", "must be greater than x_min (" + num(p[PeaStage::kXMin]) + ")");
+    if (p[PeaStage::kBwB] + p[PeaStage::kBwG] <= 0.0)
+      throw ConfigError("backend.plant.bw_G", "bw_B + bw_G must be positive (a bounded hysteresis loop)");
+    if (p[PeaStage::kG1] + p[PeaStage::kG2] >= 1.0)
+      throw ConfigError("backend.plant.creep_g2", "creep_g1 + creep_g2 must be below 1");
+    for (std::size_t i : {std::size_t{PeaStage::kDacBits}, std::size_t{PeaStage::kAdcBits}, std::size_t{PeaStage::kNsub}})
+      if (p[i] != std::floor(p[i]))
+        throw ConfigError("backend.plant." + std::string(schema[i].name), "must be an integer, got " + num(p[i]));
+  }
+  c.backend.noise_std = number(b, "backend", "noise_std", 0.0, 0.0, 100.0, "um");
+  c.backend.quantize = bool_field(b, "backend", "quantize", true);
+
+  c.reference = parse_reference(member(j, "reference"), "reference");
+
+  // disturbances
+  const json& d = member(j, "disturbances");
+  if (!d.is_null() && !(d.is_object() && d.empty())) {
+    if (!d.is_array()) throw ConfigError("disturbances", "expected an array, got " + show(d));
+    if (d.size() > 32) throw ConfigError("disturbances", "at most 32 disturbances");
+    for (std::size_t i = 0; i < d.size(); ++i) {
+      const std::string p = "disturbances[" + std::to_string(i) + "]";
+      require_object(d[i], p);
+      check_keys(d[i], p, {"type", "time", "amplitude"});
+      const std::string type = string_field(d[i], p, "type", "step");
+      if (type != "step") throw ConfigError(p + ".type", "unknown disturbance " + show(d[i]["type"]) + " (allowed: step)");
+      c.disturbances.push_back({DisturbanceConfig::Type::kStep, number(d[i], p, "time", 0.0, -1e5, 1e5, "s"),
+                                number(d[i], p, "amplitude", 0.0, -1e3, 1e3, "um")});
+    }
+  }
+
+  // controller
+  const json& ctl = member(j, "controller");
+  require_object(ctl, "controller");
+  check_keys(ctl, "controller", {"type", "params"});
+  c.controller.type = string_field(ctl, "controller", "type", "open_loop");
+  const ControllerInfo* info = find_controller(c.controller.type);
+  if (!info) {
+    std::string list;
+    for (const auto& ci : controller_registry()) list += (list.empty() ? "" : ", ") + std::string(ci.type);
+    throw ConfigError("controller.type", "unknown controller " + show(ctl["type"]) + " (allowed: " + list + ")");
+  }
+  c.controller.params = parse_params(member(ctl, "params"), info->schema, default_params(*info), "controller.params");
+
+  // metrics window
+  const json& m = member(j, "metrics");
+  require_object(m, "metrics");
+  check_keys(m, "metrics", {"from", "to"});
+  c.metrics.from = number(m, "metrics", "from", 0.0, -c.settle, c.duration, "s");
+  c.metrics.to = number(m, "metrics", "to", c.duration, c.metrics.from, 1e5, "s");
+
+  const json& l = member(j, "limits");
+  require_object(l, "limits");
+  check_keys(l, "limits", {"max_abs_u_cmd", "max_abs_x"});
+  c.limits.max_abs_u_cmd = number(l, "limits", "max_abs_u_cmd", 1e4, 1e-3, 1e12, "V");
+  c.limits.max_abs_x = number(l, "limits", "max_abs_x", 1e3, 1e-3, 1e12, "um");
+
+  // Bound the memory a run may ask for: samples x channels x 8 bytes.
+  const double samples = std::round(c.settle / c.dt) + std::round(c.duration / c.dt);
+  const double values = samples * static_cast<double>(Experiment::kFixedChannels + info->internal_names.size());
+  if (values > limits.max_values)
+    throw ConfigError("duration", "(settle + duration)/dt = " + num(samples) + " samples x " +
+                                      num(values / samples) + " channels exceeds the limit of " +
+                                      num(limits.max_values) + " values; shorten the run or raise dt");
+  return c;
+}
+
+ExperimentConfig parse_experiment_text(const std::string& text, const ParseLimits& limits) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw ConfigError("", std::string("invalid JSON: ") + e.what());
+  }
+  return parse_experiment(j, limits);
+}
+
+namespace {
+json reference_json(const ReferenceConfig& r) {
+  using T = ReferenceConfig::Type;
+  switch (r.type) {
+    case T::kSine: return {{"type", "sine"}, {"amplitude", r.amplitude}, {"frequency", r.frequency}, {"offset", r.offset}};
+    case T::kTriangle: return {{"type", "triangle"}, {"amplitude", r.amplitude}, {"frequency", r.frequency}, {"offset", r.offset}};
+    case T::kMultisine: {
+      json tones = json::array();
+      for (const auto& t : r.tones) tones.push_back({{"amplitude", t.amplitude}, {"frequency", t.frequency}});
+      return {{"type", "multisine"}, {"offset", r.offset}, {"tones", tones}};
+    }
+    case T::kStep: return {{"type", "step"}, {"initial", r.initial}, {"final", r.final_value}, {"time", r.time}};
+    case T::kChirp:
+      return {{"type", "chirp"}, {"amplitude", r.amplitude}, {"offset", r.offset}, {"f0", r.frequency},
+              {"f1", r.frequency_end}, {"sweep_time", r.sweep_time}};
+    case T::kSamples: return {{"type", "samples"}, {"dt", r.sample_dt}, {"values", r.values}};
+  }
+  return {};
+}
+}  // namespace
+
+json to_json(const ExperimentConfig& c) {
+  json plant = json::object();
+  const auto schema = PeaStage::schema();
+  for (std::size_t i = 0; i < schema.size(); ++i) plant[std::string(schema[i].name)] = c.backend.plant[i];
+  json params = json::object();
+  if (const ControllerInfo* info = find_controller(c.controller.type)) {
+    const auto values = c.controller.params.empty() ? default_params(*info) : c.controller.params;
+    for (std::size_t i = 0; i < info->schema.size(); ++i) params[std::string(info->schema[i].name)] = values[i];
+  }
+  json dist = json::array();
+  for (const auto& d : c.disturbances) dist.push_back({{"type", "step"}, {"time", d.time}, {"amplitude", d.amplitude}});
+  json metrics = {{"from", c.metrics.from}};
+  metrics["to"] = std::isfinite(c.metrics.to) ? c.metrics.to : c.duration;
+  return {{"name", c.name},
+          {"duration", c.duration},
+          {"settle", c.settle},
+          {"dt", c.dt},
+          {"seed", c.seed},
+          {"backend", {{"type", c.backend.type}, {"plant", plant}, {"noise_std", c.backend.noise_std}, {"quantize", c.backend.quantize}}},
+          {"reference", reference_json(c.reference)},
+          {"disturbances", dist},
+          {"controller", {{"type", c.controller.type}, {"params", params}}},
+          {"metrics", metrics},
+          {"limits", {{"max_abs_u_cmd", c.limits.max_abs_u_cmd}, {"max_abs_x", c.limits.max_abs_x}}}};
+}
+
+json to_json(const Metrics& m) {
+  return {{"e_rl", finite_or_null(m.e_rl)}, {"e_rms", finite_or_null(m.e_rms)}, {"e_max", finite_or_null(m.e_max)},
+          {"u_rms", finite_or_null(m.u_rms)}, {"du_max", finite_or_null(m.du_max)}, {"stroke", finite_or_null(m.stroke)},
+          {"samples", m.samples}};
+}
+
+json to_json(ParamSchema schema) {
+  json a = json::array();
+  for (const auto& s : schema)
+    a.push_back({{"name", s.name}, {"unit", s.unit}, {"default", s.default_value}, {"min", s.min}, {"max", s.max}, {"help", s.help}});
+  return a;
+}
+
+}  // namespace pealab::json

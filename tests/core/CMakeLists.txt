@@ -1,0 +1,1 @@
+pealab_test(bouc_wen_hysteresis_test bouc_wen_hysteresis_test.cpp pealab_core)

@@ -1,0 +1,1 @@
+# web: static files served by `pealab serve`; uPlot is vendored from web/node_modules by npm.
