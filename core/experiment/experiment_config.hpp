@@ -45,6 +45,7 @@ struct DivergenceLimits {
 
 struct ExperimentConfig {
   std::string name = "experiment";
+  std::string scenario;   ///< optional tag, e.g. "sine_1hz" for the paper's scenarios
   double duration = 5.0;  ///< s after t = 0
   double settle = 1.0;    ///< s of hold before t = 0 (the controller runs, the reference holds)
   double dt = 2e-4;       ///< s, control and sample period

@@ -9,6 +9,7 @@ Scenario sine(const std::string& id, const std::string& title, double f, double 
   Scenario s{id, title, {}};
   auto& c = s.config;
   c.name = title;
+  c.scenario = id;
   c.duration = duration;
   c.reference.type = ReferenceConfig::Type::kSine;
   c.reference.amplitude = 2.0;
@@ -30,6 +31,7 @@ std::vector<Scenario> paper_scenarios() {
   Scenario h{"hybrid_2+5hz", "hybrid 2+5 Hz with input step", {}};
   auto& c = h.config;
   c.name = h.title;
+  c.scenario = h.id;
   c.duration = 5.0;
   c.reference.type = ReferenceConfig::Type::kMultisine;
   c.reference.offset = 5.5;  // PLANT.md §4: x_hyb = 5.5 um

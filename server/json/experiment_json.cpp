@@ -49,8 +49,11 @@ void check_keys(const json& j, const std::string& path, std::initializer_list<st
 }
 
 double number_value(const json& v, const std::string& path, double lo, double hi, std::string_view unit) {
-  std::string range = "[" + num(lo) + ", " + num(hi) + "]";
-  if (!unit.empty()) range.append(" ").append(unit);
+  std::ostringstream rs;
+  rs.precision(10);
+  rs << '[' << lo << ", " << hi << ']';
+  if (!unit.empty()) rs << ' ' << unit;
+  const std::string range = rs.str();
   if (!v.is_number()) {
     std::string msg = "expected a number in ";
     msg += range;
@@ -174,11 +177,13 @@ std::vector<double> parse_params(const json& j, ParamSchema schema, std::vector<
 
 ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
   require_object(j, "");
-  check_keys(j, "", {"name", "duration", "settle", "dt", "seed", "backend", "reference", "disturbances",
+  check_keys(j, "", {"name", "scenario", "duration", "settle", "dt", "seed", "backend", "reference", "disturbances",
                      "controller", "metrics", "limits"});
   ExperimentConfig c;
   c.name = string_field(j, "", "name", "experiment");
   if (c.name.size() > 200) throw ConfigError("name", "longer than 200 characters");
+  c.scenario = string_field(j, "", "scenario", "");
+  if (c.scenario.size() > 100) throw ConfigError("scenario", "longer than 100 characters");
   c.duration = number(j, "", "duration", 5.0, 0.0, 1e5, "s");
   c.settle = number(j, "", "settle", 1.0, 0.0, 1e5, "s");
   c.dt = number(j, "", "dt", 2e-4, 1e-6, 0.1, "s");
@@ -318,6 +323,7 @@ json to_json(const ExperimentConfig& c) {
   json metrics = {{"from", c.metrics.from}};
   metrics["to"] = std::isfinite(c.metrics.to) ? c.metrics.to : c.duration;
   return {{"name", c.name},
+          {"scenario", c.scenario},
           {"duration", c.duration},
           {"settle", c.settle},
           {"dt", c.dt},
