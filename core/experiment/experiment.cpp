@@ -59,7 +59,7 @@ Experiment::Experiment(const ExperimentConfig& cfg)
 
 bool Experiment::diverge(const char* why) noexcept {
   status_ = RunStatus::kDiverged;
-  reason_ = why;  // short literal: fits the small-string buffer, so no allocation
+  reason_ = why;
   return false;
 }
 

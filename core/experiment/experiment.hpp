@@ -38,7 +38,8 @@ class Experiment {
   }
 
   RunStatus status() const noexcept { return status_; }
-  const std::string& divergence_reason() const noexcept { return reason_; }
+  /// Why the run diverged (a static string; empty otherwise).
+  const char* divergence_reason() const noexcept { return reason_; }
   std::int64_t steps_done() const noexcept { return done_; }
   std::int64_t total_steps() const noexcept { return total_steps_; }
   /// Time (s) of the next sample to run.
@@ -70,7 +71,7 @@ class Experiment {
   std::int64_t settle_steps_, total_steps_;
   std::int64_t done_ = 0;
   RunStatus status_ = RunStatus::kRunning;
-  std::string reason_;
+  const char* reason_ = "";  // static literals only: setting it must not allocate
 };
 
 }  // namespace pealab

@@ -1,1 +1,3 @@
-pealab_test(bouc_wen_hysteresis_test bouc_wen_hysteresis_test.cpp pealab_core)
+add_subdirectory(plant)
+add_subdirectory(signal)
+add_subdirectory(experiment)

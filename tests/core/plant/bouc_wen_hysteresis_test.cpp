@@ -52,3 +52,36 @@ TEST(BoucWenHysteresis, PathSplitIntoManyStepsEqualsOneStep) {
 
 }  // namespace
 }  // namespace pealab
+
+namespace pealab {
+namespace {
+
+// Loop width of w at mid-input for a sampled sine input u = u0 - U cos(2 pi f t) at Ts = 0.2 ms:
+// the gap between the falling and rising branches where u crosses u0.
+double loop_width(double f) {
+  BoucWenHysteresis bw(kA, kB, kG, kDp);
+  const double u0 = 5.0 * 30515.0 / 32064.0, U = 2.0 * 30515.0 / 32064.0, Ts = 2e-4;
+  const long n = static_cast<long>(std::llround(3.0 / f / Ts));  // three periods; use the last
+  double u_prev = u0 - U, w_up = 0.0, w_down = 0.0;
+  for (long k = 1; k <= n; ++k) {
+    const double t = static_cast<double>(k) * Ts;
+    const double u = u0 - U * std::cos(2.0 * 3.14159265358979323846 * f * t);
+    bw.apply(u - u_prev);
+    if (t > 2.0 / f) {
+      if (u_prev < u0 && u >= u0) w_up = bw.w();
+      if (u_prev > u0 && u <= u0) w_down = bw.w();
+    }
+    u_prev = u;
+  }
+  return w_up - w_down;  // w lags: lower on the way up (x = dp u - w is higher)
+}
+
+TEST(BoucWenHysteresis, LoopWidthIsRateIndependent) {
+  const double w01 = loop_width(0.1), w1 = loop_width(1.0);
+  // PLANT.md §1: about 2.75 % of the 4 um peak-to-peak, i.e. about 0.11 um.
+  EXPECT_NEAR(std::abs(w1), 0.11, 0.01);
+  EXPECT_NEAR(w01, w1, 1e-4 * std::abs(w1));  // same path, different rate
+}
+
+}  // namespace
+}  // namespace pealab

@@ -1,0 +1,3 @@
+pealab_test(bouc_wen_hysteresis_test bouc_wen_hysteresis_test.cpp pealab_core)
+pealab_test(pea_stage_test pea_stage_test.cpp pealab_core)
+pealab_test(quantizer_test quantizer_test.cpp pealab_core)

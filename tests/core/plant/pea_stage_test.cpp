@@ -1,0 +1,97 @@
+#include "plant/pea_stage.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace pealab {
+namespace {
+
+PeaStage::Params params_without_hysteresis() {
+  auto p = PeaStage::default_params();
+  p[PeaStage::kBwA] = 0.0;
+  return p;
+}
+
+// Holds u and integrates for `seconds` at Ts.
+void hold(PeaStage& s, double u, double seconds, double Ts = 2e-4) {
+  s.apply_input(u);
+  const long n = std::lround(seconds / Ts);
+  for (long i = 0; i < n; ++i) s.integrate(Ts, 0.0);
+}
+
+TEST(PeaStage, DefaultsAreThePlantMdValues) {
+  const auto p = PeaStage::default_params();
+  EXPECT_EQ(p[PeaStage::kB], 195.2);
+  EXPECT_EQ(p[PeaStage::kK], 30515.0);
+  EXPECT_EQ(p[PeaStage::kA], 32064.0);
+  PeaStage s(p);
+  EXPECT_NEAR(s.static_gain(), 1.0507619203670326, 1e-15);
+  for (const auto& spec : PeaStage::schema()) EXPECT_TRUE(param_in_range(spec, spec.default_value)) << spec.name;
+}
+
+TEST(PeaStage, EquilibriumIsDpTimesU) {
+  PeaStage s(PeaStage::default_params());
+  s.reset_equilibrium(4.0);
+  EXPECT_DOUBLE_EQ(s.x(), 4.0 * 32064.0 / 30515.0);
+  hold(s, 4.0, 0.5);
+  EXPECT_NEAR(s.x(), 4.0 * 32064.0 / 30515.0, 1e-12);  // nothing moves at rest
+}
+
+TEST(PeaStage, DcGainIsAOverK) {
+  // Without hysteresis, after all creep has settled x = (a/k) u for any u.
+  for (double k : {30515.0, 20000.0}) {
+    auto p = params_without_hysteresis();
+    p[PeaStage::kK] = k;
+    PeaStage s(p);
+    s.reset_equilibrium(2.0);
+    hold(s, 6.0, 200.0, 1e-3);  // ten slow-creep time constants
+    EXPECT_NEAR(s.x() / 6.0, 32064.0 / k, 1e-4 * 32064.0 / k);
+  }
+}
+
+TEST(PeaStage, CreepDriftFollowsBothTimeConstants) {
+  const auto p = params_without_hysteresis();
+  PeaStage s(p);
+  const double dp = s.static_gain(), du = 4.0, u0 = 3.0;
+  s.reset_equilibrium(u0);
+  s.apply_input(u0 + du);
+  // Quasi-static after the fast linear transient: x = dp (u - sum g_i du e^{-t/tau_i}), seen
+  // through the linear dynamics' lag of b/k (6.4 ms) for a slowly varying input.
+  const double Ts = 2e-4;
+  double t = 0.0;
+  for (double t_check : {0.1, 0.3, 1.0, 5.0, 20.0, 60.0}) {
+    while (t < t_check - 1e-12) {
+      s.integrate(Ts, 0.0);
+      t += Ts;
+    }
+    const double tl = t - p[PeaStage::kB] / p[PeaStage::kK];
+    const double expected = dp * (u0 + du - du * (p[PeaStage::kG1] * std::exp(-tl / p[PeaStage::kTau1]) +
+                                                  p[PeaStage::kG2] * std::exp(-tl / p[PeaStage::kTau2])));
+    EXPECT_NEAR(s.x(), expected, 1e-4) << "t=" << t;  // the drift itself is 2e-2 .. 1.2e-1 um
+  }
+  // The total drift after the jump is dp (g1 + g2) du, 2.79 % of the step (PLANT.md §1).
+  EXPECT_NEAR((p[PeaStage::kG1] + p[PeaStage::kG2]) * 100.0, 2.786, 0.001);
+}
+
+TEST(PeaStage, InitialJumpIsReducedByCreepWeights) {
+  PeaStage s(params_without_hysteresis());
+  const double dp = s.static_gain();
+  s.reset_equilibrium(0.0);
+  hold(s, 5.0, 0.06);  // linear dynamics settle (poles at -97.6 rad/s), creep barely moves
+  const auto& p = s.params();
+  const double expected = dp * 5.0 * (1.0 - p[PeaStage::kG1] * std::exp(-0.06 / p[PeaStage::kTau1]) -
+                                      p[PeaStage::kG2] * std::exp(-0.06 / p[PeaStage::kTau2]));
+  EXPECT_NEAR(s.x(), expected, 5e-3);
+}
+
+TEST(PeaStage, DisturbanceShiftsEquilibriumByDOverK) {
+  PeaStage s(params_without_hysteresis());
+  s.reset_equilibrium(5.0);
+  const double x0 = s.x();
+  for (int i = 0; i < 5000; ++i) s.integrate(2e-4, 30515.0 * 1.0);  // d = k * 1 um
+  EXPECT_NEAR(s.x() - x0, 1.0, 1e-3);
+}
+
+}  // namespace
+}  // namespace pealab

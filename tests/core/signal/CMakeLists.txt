@@ -1,0 +1,1 @@
+pealab_test(reference_test reference_test.cpp pealab_core)
