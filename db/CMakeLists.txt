@@ -1,4 +1,21 @@
-# db: RunStore over SQLite (schema.sql + numbered migrations).
+# db: RunStore over SQLite (schema.sql + numbered migrations, embedded at build time).
 find_package(SQLite3 REQUIRED)
-add_library(pealab_db INTERFACE)
-target_link_libraries(pealab_db INTERFACE SQLite::SQLite3)
+
+file(GLOB PEALAB_MIGRATIONS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/migrations/*.sql)
+set(PEALAB_EMBEDDED_SQL ${CMAKE_CURRENT_BINARY_DIR}/generated/embedded_sql.cpp)
+add_custom_command(
+  OUTPUT ${PEALAB_EMBEDDED_SQL}
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_CURRENT_SOURCE_DIR} -DOUT=${PEALAB_EMBEDDED_SQL}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_sql.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/embed_sql.cmake ${CMAKE_CURRENT_SOURCE_DIR}/schema.sql ${PEALAB_MIGRATIONS}
+  COMMENT "Embedding db/schema.sql and db/migrations"
+  VERBATIM)
+
+add_library(pealab_db STATIC
+  sqlite.cpp
+  run_store.cpp
+  ${PEALAB_EMBEDDED_SQL}
+)
+target_include_directories(pealab_db PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(pealab_db PUBLIC SQLite::SQLite3 Threads::Threads)
+target_compile_features(pealab_db PUBLIC cxx_std_20)

@@ -9,3 +9,4 @@ function(pealab_test name src)
 endfunction()
 
 add_subdirectory(core)
+add_subdirectory(db)

@@ -1,0 +1,467 @@
+#include "db/run_store.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cstring>
+
+#include "db/migrations.hpp"
+#include "db/sqlite.hpp"
+
+namespace pealab::db {
+
+namespace {
+
+constexpr const char* kNow = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
+
+// Traces are stored as little-endian float64 on every host.
+void to_le_bytes(std::span<const double> v, std::vector<std::byte>& out) {
+  out.resize(v.size() * sizeof(double));
+  if constexpr (std::endian::native == std::endian::little) {
+    if (!v.empty()) std::memcpy(out.data(), v.data(), out.size());
+  } else {
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      std::uint64_t u;
+      std::memcpy(&u, &v[i], 8);
+      for (int b = 0; b < 8; ++b) out[i * 8 + static_cast<std::size_t>(b)] = std::byte((u >> (8 * b)) & 0xff);
+    }
+  }
+}
+
+void from_le_bytes(const std::byte* p, std::size_t n_values, std::vector<double>& out) {
+  out.resize(n_values);
+  if constexpr (std::endian::native == std::endian::little) {
+    if (n_values) std::memcpy(out.data(), p, n_values * sizeof(double));
+  } else {
+    for (std::size_t i = 0; i < n_values; ++i) {
+      std::uint64_t u = 0;
+      for (int b = 0; b < 8; ++b) u |= std::uint64_t(std::to_integer<unsigned>(p[i * 8 + b])) << (8 * b);
+      std::memcpy(&out[i], &u, 8);
+    }
+  }
+}
+
+// Fixed SQL texts, so each is prepared once per connection.
+const std::string kRunColumns =
+    "id, name, scenario, status, pace, controller, backend, config, dt, total_steps, steps_done, created_at, "
+    "started_at, finished_at, metrics, error, version, suite_id";
+
+RunRow read_run(const Statement& s) {
+  RunRow r;
+  r.id = s.int64(0);
+  r.name = s.text(1);
+  r.scenario = s.text(2);
+  r.status = s.text(3);
+  r.pace = s.text(4);
+  r.controller = s.text(5);
+  r.backend = s.text(6);
+  r.config_json = s.text(7);
+  r.dt = s.real(8);
+  r.total_steps = s.int64(9);
+  r.steps_done = s.int64(10);
+  r.created_at = s.text(11);
+  r.started_at = s.opt_text(12);
+  r.finished_at = s.opt_text(13);
+  r.metrics_json = s.opt_text(14);
+  r.error = s.opt_text(15);
+  r.version = s.text(16);
+  r.suite_id = s.opt_int64(17);
+  return r;
+}
+
+std::string status_payload(const std::string& status, const std::optional<std::string>& error) {
+  // Statuses and errors are plain text; escape for a JSON string by hand (the store has no JSON lib).
+  auto esc = [](const std::string& s) {
+    std::string o;
+    for (unsigned char ch : s) {
+      if (ch == '"' || ch == '\\') {
+        o += '\\';
+        o += static_cast<char>(ch);
+      } else if (ch < 0x20) {
+        static const char* hex = "0123456789abcdef";
+        o += "\\u00";
+        o += hex[ch >> 4];
+        o += hex[ch & 15];
+      } else {
+        o += static_cast<char>(ch);
+      }
+    }
+    return o;
+  };
+  std::string p = "{\"status\":\"" + esc(status) + "\"";
+  if (error) p += ",\"error\":\"" + esc(*error) + "\"";
+  return p + "}";
+}
+
+}  // namespace
+
+bool valid_sort_key(const std::string& key) {
+  return key == "created_at" || key == "name" || key == "e_rms" || key == "e_rl" || key == "e_max";
+}
+
+bool is_terminal_status(const std::string& s) {
+  return s == "completed" || s == "diverged" || s == "stopped" || s == "failed" || s == "interrupted";
+}
+
+struct RunStore::Reader {
+  std::mutex mutex;
+  std::unique_ptr<Connection> conn;
+};
+
+class RunStore::Lease {
+ public:
+  Lease(Reader& r, std::unique_lock<std::mutex> lock) : reader_(&r), lock_(std::move(lock)) {}
+  Connection& operator*() const { return *reader_->conn; }
+  Connection* operator->() const { return reader_->conn.get(); }
+
+ private:
+  Reader* reader_;
+  std::unique_lock<std::mutex> lock_;
+};
+
+RunStore::Lease RunStore::reader() {
+  // A free reader if there is one, else wait for the next in turn.
+  for (auto& r : readers_) {
+    std::unique_lock lock(r->mutex, std::try_to_lock);
+    if (lock.owns_lock()) return Lease(*r, std::move(lock));
+  }
+  Reader& r = *readers_[next_reader_.fetch_add(1) % readers_.size()];
+  return Lease(r, std::unique_lock(r.mutex));
+}
+
+RunStore::RunStore(const std::string& path, Options options) : options_(std::move(options)) {
+  writer_ = std::make_unique<Connection>(path, true);
+  Connection& w = *writer_;
+  // WAL: readers never block the writer; synchronous=NORMAL in WAL keeps the database consistent
+  // after a crash of the process or the OS (a power cut may lose the last commits, never corrupt).
+  {
+    auto s = w.prepare("PRAGMA journal_mode = WAL");
+    s.step();
+    if (s.text(0) != "wal") throw DbError(SQLITE_ERROR, "cannot switch '" + path + "' to WAL mode");
+  }
+  w.exec_script("PRAGMA synchronous = NORMAL;");
+
+  const int have = schema_version();
+  if (have > latest_schema_version())
+    throw DbError(SQLITE_ERROR, "database '" + path + "' has schema version " + std::to_string(have) +
+                                    ", newer than this pealab (" + std::to_string(latest_schema_version()) + ")");
+  for (std::size_t i = 0; i < kMigrationCount; ++i) {
+    const Migration& m = kMigrations[i];
+    if (m.version <= have) continue;
+    // Each migration and its version bump commit together, or not at all.
+    w.exec_script("BEGIN IMMEDIATE;");
+    try {
+      w.exec_script(m.sql);
+      w.exec_script(("PRAGMA user_version = " + std::to_string(m.version) + ";").c_str());
+      w.exec_script("COMMIT;");
+    } catch (const DbError& e) {
+      w.exec_script("ROLLBACK;");
+      throw DbError(e.code(), std::string("migration ") + m.file + " failed: " + e.what());
+    }
+  }
+
+  const int n = std::max(1, options_.readers);
+  for (int i = 0; i < n; ++i) {
+    auto r = std::make_unique<Reader>();
+    r->conn = std::make_unique<Connection>(path, false);
+    r->conn->exec_script("PRAGMA query_only = ON;");
+    readers_.push_back(std::move(r));
+  }
+}
+
+RunStore::~RunStore() = default;
+
+int RunStore::latest_schema_version() noexcept {
+  return kMigrationCount == 0 ? 0 : kMigrations[kMigrationCount - 1].version;
+}
+
+int RunStore::schema_version() {
+  std::lock_guard lock(writer_mutex_);
+  auto s = writer_->prepare("PRAGMA user_version");
+  s.step();
+  return static_cast<int>(s.int64(0));
+}
+
+void RunStore::insert_event(Connection& c, std::int64_t run_id, std::optional<double> t, const std::string& kind,
+                            const std::string& payload_json) {
+  static const std::string sql =
+      std::string("INSERT INTO events (run_id, t, kind, payload, created_at) VALUES (?1, ?2, ?3, ?4, ") + kNow + ")";
+  c.prepare(sql).bind(1, run_id).bind(2, t).bind(3, kind).bind(4, payload_json).exec();
+}
+
+std::int64_t RunStore::insert_run(Connection& c, const NewRun& r) {
+  static const std::string sql =
+      std::string("INSERT INTO runs (name, scenario, status, pace, controller, backend, config, dt, total_steps, "
+                  "created_at, version, suite_id) VALUES (?1, ?2, 'queued', ?3, ?4, ?5, ?6, ?7, ?8, ") +
+      kNow + ", ?9, ?10)";
+  c.prepare(sql)
+      .bind(1, r.name)
+      .bind(2, r.scenario)
+      .bind(3, r.pace)
+      .bind(4, r.controller)
+      .bind(5, r.backend)
+      .bind(6, r.config_json)
+      .bind(7, r.dt)
+      .bind(8, r.total_steps)
+      .bind(9, options_.version)
+      .bind(10, r.suite_id)
+      .exec();
+  const std::int64_t id = c.last_insert_rowid();
+  insert_event(c, id, std::nullopt, "status", status_payload("queued", std::nullopt));
+  return id;
+}
+
+int RunStore::mark_interrupted(const std::string& reason) {
+  std::lock_guard lock(writer_mutex_);
+  Connection& c = *writer_;
+  Transaction tx(c);
+  std::vector<std::pair<std::int64_t, std::string>> ids;
+  {
+    auto s = c.prepare("SELECT id, status FROM runs WHERE status IN ('queued', 'running') ORDER BY id");
+    while (s.step()) ids.emplace_back(s.int64(0), s.text(1));
+  }
+  static const std::string sql = std::string("UPDATE runs SET status = 'interrupted', error = ?2, finished_at = ") +
+                                 kNow + " WHERE id = ?1";
+  for (const auto& [id, was] : ids) {
+    const std::string why = reason + " (the run was " + was + ")";
+    c.prepare(sql).bind(1, id).bind(2, why).exec();
+    insert_event(c, id, std::nullopt, "status", status_payload("interrupted", why));
+  }
+  tx.commit();
+  return static_cast<int>(ids.size());
+}
+
+std::int64_t RunStore::create_run(const NewRun& run) {
+  std::lock_guard lock(writer_mutex_);
+  Transaction tx(*writer_);
+  const std::int64_t id = insert_run(*writer_, run);
+  tx.commit();
+  return id;
+}
+
+bool RunStore::start_run(std::int64_t id) {
+  std::lock_guard lock(writer_mutex_);
+  Connection& c = *writer_;
+  Transaction tx(c);
+  static const std::string sql =
+      std::string("UPDATE runs SET status = 'running', started_at = ") + kNow + " WHERE id = ?1 AND status = 'queued'";
+  c.prepare(sql).bind(1, id).exec();
+  if (c.changes() == 0) return false;
+  insert_event(c, id, std::nullopt, "status", status_payload("running", std::nullopt));
+  tx.commit();
+  return true;
+}
+
+bool RunStore::finish_run(std::int64_t id, const std::string& status, const std::optional<std::string>& error) {
+  std::lock_guard lock(writer_mutex_);
+  Connection& c = *writer_;
+  Transaction tx(c);
+  static const std::string sql = std::string("UPDATE runs SET status = ?2, error = ?3, finished_at = ") + kNow +
+                                 " WHERE id = ?1 AND status IN ('queued', 'running')";
+  c.prepare(sql).bind(1, id).bind(2, status).bind(3, error).exec();
+  if (c.changes() == 0) return false;
+  insert_event(c, id, std::nullopt, "status", status_payload(status, error));
+  tx.commit();
+  return true;
+}
+
+bool RunStore::save_result(std::int64_t id, const RunResult& r) {
+  std::lock_guard lock(writer_mutex_);
+  Connection& c = *writer_;
+  Transaction tx(c);
+  static const std::string upd =
+      std::string("UPDATE runs SET status = ?2, error = ?3, metrics = ?4, e_rl = ?5, e_rms = ?6, e_max = ?7, "
+                  "steps_done = ?8, finished_at = ") +
+      kNow + " WHERE id = ?1 AND status IN ('queued', 'running')";
+  c.prepare(upd)
+      .bind(1, id)
+      .bind(2, r.status)
+      .bind(3, r.error)
+      .bind(4, r.metrics_json)
+      .bind(5, r.e_rl)
+      .bind(6, r.e_rms)
+      .bind(7, r.e_max)
+      .bind(8, r.steps_done)
+      .exec();
+  if (c.changes() == 0) return false;
+  c.prepare("DELETE FROM traces WHERE run_id = ?1").bind(1, id).exec();
+  std::vector<std::byte> bytes;
+  for (std::size_t i = 0; i < r.channels.size() && i < r.channel_names.size(); ++i) {
+    to_le_bytes(r.channels[i], bytes);
+    c.prepare("INSERT INTO traces (run_id, idx, channel, dt, samples, encoding, data) "
+              "VALUES (?1, ?2, ?3, ?4, ?5, 'f64le', ?6)")
+        .bind(1, id)
+        .bind(2, static_cast<std::int64_t>(i))
+        .bind(3, r.channel_names[i])
+        .bind(4, r.dt)
+        .bind(5, static_cast<std::int64_t>(r.channels[i].size()))
+        .bind_blob(6, bytes)
+        .exec();
+  }
+  insert_event(c, id, std::nullopt, "status", r.final_event_json);
+  tx.commit();
+  return true;
+}
+
+std::int64_t RunStore::append_event(std::int64_t run_id, std::optional<double> t, const std::string& kind,
+                                    const std::string& payload_json) {
+  std::lock_guard lock(writer_mutex_);
+  insert_event(*writer_, run_id, t, kind, payload_json);
+  return writer_->last_insert_rowid();
+}
+
+RemoveResult RunStore::remove_run(std::int64_t id) {
+  std::lock_guard lock(writer_mutex_);
+  Connection& c = *writer_;
+  Transaction tx(c);
+  std::string status;
+  {
+    auto s = c.prepare("SELECT status FROM runs WHERE id = ?1");
+    s.bind(1, id);
+    if (!s.step()) return RemoveResult::kNotFound;
+    status = s.text(0);
+  }
+  if (!is_terminal_status(status)) return RemoveResult::kActive;
+  c.prepare("DELETE FROM runs WHERE id = ?1").bind(1, id).exec();  // traces, events: ON DELETE CASCADE
+  tx.commit();
+  return RemoveResult::kRemoved;
+}
+
+std::optional<RunRow> RunStore::get_run(std::int64_t id) {
+  auto c = reader();
+  static const std::string sql = "SELECT " + kRunColumns + " FROM runs WHERE id = ?1";
+  auto s = c->prepare(sql);
+  s.bind(1, id);
+  if (!s.step()) return std::nullopt;
+  return read_run(s);
+}
+
+RunPage RunStore::list_runs(const RunFilter& f) {
+  std::string key = f.sort.empty() ? "-created_at" : f.sort;
+  const bool desc = key[0] == '-';
+  if (desc) key.erase(0, 1);
+  if (!valid_sort_key(key)) key = "created_at";
+  // One fixed text per sort order (whitelisted pieces only), so each is prepared once.
+  std::string order;
+  if (key == "created_at") order = desc ? "id DESC" : "id ASC";  // ids grow with created_at
+  else if (key == "name") order = std::string("name COLLATE NOCASE ") + (desc ? "DESC" : "ASC") + ", id DESC";
+  else order = key + " IS NULL, " + key + (desc ? " DESC" : " ASC") + ", id DESC";  // unmeasured runs last
+  const std::string where =
+      " WHERE (?1 = '' OR controller = ?1) AND (?2 = '' OR status = ?2) AND (?3 = '' OR scenario = ?3)"
+      " AND (?4 = '' OR instr(lower(name), lower(?4)) > 0) AND (?5 IS NULL OR suite_id = ?5)";
+  RunPage page;
+  auto c = reader();
+  c->prepare("BEGIN").exec();  // one snapshot for the count and the page
+  try {
+    {
+      auto s = c->prepare("SELECT count(*) FROM runs" + where);
+      s.bind(1, f.controller).bind(2, f.status).bind(3, f.scenario).bind(4, f.q).bind(5, f.suite_id);
+      s.step();
+      page.total = s.int64(0);
+    }
+    {
+      auto s = c->prepare("SELECT " + kRunColumns + " FROM runs" + where + " ORDER BY " + order +
+                          " LIMIT ?6 OFFSET ?7");
+      s.bind(1, f.controller).bind(2, f.status).bind(3, f.scenario).bind(4, f.q).bind(5, f.suite_id);
+      s.bind(6, f.limit).bind(7, f.offset);
+      while (s.step()) page.runs.push_back(read_run(s));
+    }
+  } catch (...) {
+    c->prepare("ROLLBACK").exec();
+    throw;
+  }
+  c->prepare("COMMIT").exec();
+  return page;
+}
+
+std::vector<EventRow> RunStore::events(std::int64_t run_id) {
+  auto c = reader();
+  auto s = c->prepare("SELECT id, run_id, t, kind, payload, created_at FROM events WHERE run_id = ?1 ORDER BY id");
+  s.bind(1, run_id);
+  std::vector<EventRow> out;
+  while (s.step()) out.push_back({s.int64(0), s.int64(1), s.opt_real(2), s.text(3), s.text(4), s.text(5)});
+  return out;
+}
+
+std::vector<ChannelInfo> RunStore::channels(std::int64_t run_id) {
+  auto c = reader();
+  auto s = c->prepare("SELECT channel, dt, samples FROM traces WHERE run_id = ?1 ORDER BY idx");
+  s.bind(1, run_id);
+  std::vector<ChannelInfo> out;
+  while (s.step()) out.push_back({s.text(0), s.real(1), s.int64(2)});
+  return out;
+}
+
+std::vector<ChannelData> RunStore::load_channels(std::int64_t run_id, const std::vector<std::string>& names,
+                                                 std::int64_t begin, std::int64_t end) {
+  auto c = reader();
+  std::vector<ChannelData> out;
+  c->prepare("BEGIN").exec();  // one snapshot across channels
+  try {
+    for (const auto& name : names) {
+      std::int64_t rowid = 0, samples = 0;
+      {
+        auto s = c->prepare("SELECT id, samples, encoding FROM traces WHERE run_id = ?1 AND channel = ?2");
+        s.bind(1, run_id).bind(2, name);
+        if (!s.step()) continue;
+        if (s.text(2) != "f64le") throw DbError(SQLITE_ERROR, "unknown trace encoding '" + s.text(2) + "'");
+        rowid = s.int64(0);
+        samples = s.int64(1);
+      }
+      const std::int64_t b = std::clamp<std::int64_t>(begin, 0, samples);
+      const std::int64_t e = std::clamp<std::int64_t>(end, b, samples);
+      ChannelData ch{name, {}};
+      if (e > b) {
+        // Incremental blob I/O: read only the window's bytes, not the whole channel.
+        sqlite3_blob* blob = nullptr;
+        c->check(sqlite3_blob_open(c->handle(), "main", "traces", "data", rowid, 0, &blob), "open trace blob");
+        std::vector<std::byte> bytes(static_cast<std::size_t>(e - b) * sizeof(double));
+        const int rc = sqlite3_blob_read(blob, bytes.data(), static_cast<int>(bytes.size()),
+                                         static_cast<int>(b * static_cast<std::int64_t>(sizeof(double))));
+        sqlite3_blob_close(blob);
+        c->check(rc, "read trace blob");
+        from_le_bytes(bytes.data(), static_cast<std::size_t>(e - b), ch.samples);
+      }
+      out.push_back(std::move(ch));
+    }
+  } catch (...) {
+    c->prepare("ROLLBACK").exec();
+    throw;
+  }
+  c->prepare("COMMIT").exec();
+  return out;
+}
+
+std::pair<std::int64_t, std::vector<std::int64_t>> RunStore::create_suite(const std::string& kind,
+                                                                          const std::string& gains,
+                                                                          const std::string& jobs_json,
+                                                                          const std::vector<NewRun>& runs) {
+  std::lock_guard lock(writer_mutex_);
+  Connection& c = *writer_;
+  Transaction tx(c);
+  static const std::string sql =
+      std::string("INSERT INTO suites (kind, gains, created_at, jobs) VALUES (?1, ?2, ") + kNow + ", ?3)";
+  c.prepare(sql).bind(1, kind).bind(2, gains).bind(3, jobs_json).exec();
+  const std::int64_t suite = c.last_insert_rowid();
+  std::vector<std::int64_t> ids;
+  for (NewRun r : runs) {
+    r.suite_id = suite;
+    ids.push_back(insert_run(c, r));
+  }
+  tx.commit();
+  return {suite, ids};
+}
+
+std::optional<SuiteRow> RunStore::get_suite(std::int64_t id) {
+  auto c = reader();
+  auto s = c->prepare("SELECT id, kind, gains, created_at, jobs, result FROM suites WHERE id = ?1");
+  s.bind(1, id);
+  if (!s.step()) return std::nullopt;
+  return SuiteRow{s.int64(0), s.text(1), s.text(2), s.text(3), s.text(4), s.opt_text(5)};
+}
+
+void RunStore::set_suite_result(std::int64_t id, const std::string& result_json) {
+  std::lock_guard lock(writer_mutex_);
+  writer_->prepare("UPDATE suites SET result = ?2 WHERE id = ?1").bind(1, id).bind(2, result_json).exec();
+}
+
+}  // namespace pealab::db

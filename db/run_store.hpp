@@ -1,0 +1,183 @@
+#pragma once
+// RunStore: every run pealab has queued, with its config, status history, metrics, traces and
+// events, in one SQLite file (WAL mode). Migrations from db/migrations run at open. Every
+// statement is prepared once per connection and reused; every multi-row write is one
+// transaction. Thread-safe: one writer connection behind a mutex, and a small pool of reader
+// connections so GETs never wait behind a large write (WAL readers see the last commit).
+//
+// The store knows nothing of JSON: configs, metrics and event payloads are JSON text handed in
+// by the server's edge, stored and handed back as they are.
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace pealab::db {
+
+class Connection;
+
+/// What `create_run` stores for a new, queued run.
+struct NewRun {
+  std::string name;
+  std::string scenario;
+  std::string pace = "fast";  ///< "fast" | "realtime"
+  std::string controller;
+  std::string backend = "sim";
+  std::string config_json;    ///< canonical experiment JSON
+  double dt = 2e-4;           ///< s
+  std::int64_t total_steps = 0;
+  std::optional<std::int64_t> suite_id;
+};
+
+/// One stored run (a row of `runs`).
+struct RunRow {
+  std::int64_t id = 0;
+  std::string name, scenario, status, pace, controller, backend, config_json, created_at, version;
+  std::optional<std::string> started_at, finished_at, metrics_json, error;
+  double dt = 0.0;
+  std::int64_t total_steps = 0, steps_done = 0;
+  std::optional<std::int64_t> suite_id;
+};
+
+/// One stored event (a row of `events`).
+struct EventRow {
+  std::int64_t id = 0;
+  std::int64_t run_id = 0;
+  std::optional<double> t;  ///< run time (s), when it took effect in the loop
+  std::string kind;         ///< param | stop | warning | status
+  std::string payload_json;
+  std::string created_at;
+};
+
+/// Name, sample period and length of one stored channel.
+struct ChannelInfo {
+  std::string name;
+  double dt = 0.0;
+  std::int64_t samples = 0;
+};
+
+/// Samples of one channel (a window of it when asked).
+struct ChannelData {
+  std::string name;
+  std::vector<double> samples;
+};
+
+/// The end of a run that got to run: stored in one transaction with its traces.
+struct RunResult {
+  std::string status;               ///< completed | diverged | stopped | failed
+  std::optional<std::string> error;
+  std::string metrics_json;
+  double e_rl = 0.0, e_rms = 0.0, e_max = 0.0;  ///< copies for sorting (non-finite -> NULL)
+  std::int64_t steps_done = 0;
+  double dt = 0.0;
+  std::vector<std::string> channel_names;
+  std::vector<std::span<const double>> channels;  ///< same length each
+  std::string final_event_json = "{}";            ///< payload of the closing `status` event
+};
+
+/// Filter, order and page of `list_runs`. Empty strings match everything.
+struct RunFilter {
+  std::string controller, status, scenario;
+  std::string q;  ///< case-insensitive substring of the name
+  std::optional<std::int64_t> suite_id;
+  /// created_at | name | e_rms | e_rl | e_max, '-' prefix for descending.
+  std::string sort = "-created_at";
+  std::int64_t limit = 50;
+  std::int64_t offset = 0;
+};
+
+struct RunPage {
+  std::int64_t total = 0;  ///< matching runs, ignoring limit/offset
+  std::vector<RunRow> runs;
+};
+
+/// A stored suite (a row of `suites`).
+struct SuiteRow {
+  std::int64_t id = 0;
+  std::string kind, gains, created_at, jobs_json;
+  std::optional<std::string> result_json;
+};
+
+enum class RemoveResult { kRemoved, kNotFound, kActive };
+
+/// The sort keys `list_runs` accepts (without the '-' prefix).
+bool valid_sort_key(const std::string& key);
+/// True for the statuses a run ends in (completed diverged stopped failed interrupted).
+bool is_terminal_status(const std::string& status);
+
+class RunStore {
+ public:
+  struct Options {
+    int readers = 3;              ///< reader connections for concurrent GETs
+    std::string version = "0.0.0";  ///< stored with each new run
+  };
+
+  /// Opens or creates the database and applies pending migrations (each in its own transaction).
+  /// Throws DbError (e.g. a database newer than this binary).
+  explicit RunStore(const std::string& path, Options options);
+  explicit RunStore(const std::string& path) : RunStore(path, Options{}) {}
+  ~RunStore();
+  RunStore(const RunStore&) = delete;
+  RunStore& operator=(const RunStore&) = delete;
+
+  /// PRAGMA user_version of the open database, and the version this binary migrates to.
+  int schema_version();
+  static int latest_schema_version() noexcept;
+
+  /// Startup recovery: every queued or running run becomes `interrupted` with `reason` (and a
+  /// status event). Returns how many.
+  int mark_interrupted(const std::string& reason);
+
+  /// Stores a queued run (and its `status` event); returns its id.
+  std::int64_t create_run(const NewRun& run);
+  /// queued -> running (started_at now). False if the run was not queued.
+  bool start_run(std::int64_t id);
+  /// Ends a run without a result (queued -> stopped, or failed before or while running).
+  /// False if the run had already ended.
+  bool finish_run(std::int64_t id, const std::string& status, const std::optional<std::string>& error);
+  /// Ends a run with its metrics and traces, in one transaction. False if it had already ended.
+  bool save_result(std::int64_t id, const RunResult& result);
+  /// Appends an event; returns its id.
+  std::int64_t append_event(std::int64_t run_id, std::optional<double> t, const std::string& kind,
+                            const std::string& payload_json);
+  /// Deletes a run with its traces and events; refused while queued or running.
+  RemoveResult remove_run(std::int64_t id);
+
+  std::optional<RunRow> get_run(std::int64_t id);
+  RunPage list_runs(const RunFilter& filter);
+  std::vector<EventRow> events(std::int64_t run_id);
+  /// Stored channels of a run, in recorded order (empty until the run ended with a result).
+  std::vector<ChannelInfo> channels(std::int64_t run_id);
+  /// Samples [begin, end) of the named channels (clamped to what is stored), read in one
+  /// snapshot. Unknown names are skipped. Reads only the bytes asked for.
+  std::vector<ChannelData> load_channels(std::int64_t run_id, const std::vector<std::string>& names,
+                                         std::int64_t begin = 0, std::int64_t end = INT64_MAX);
+
+  /// Stores a suite and its queued runs in one transaction; returns the suite id and run ids.
+  std::pair<std::int64_t, std::vector<std::int64_t>> create_suite(const std::string& kind, const std::string& gains,
+                                                                   const std::string& jobs_json,
+                                                                   const std::vector<NewRun>& runs);
+  std::optional<SuiteRow> get_suite(std::int64_t id);
+  /// Caches the evaluated result of a suite.
+  void set_suite_result(std::int64_t id, const std::string& result_json);
+
+ private:
+  class Lease;
+  Lease reader();
+  std::int64_t insert_run(Connection& c, const NewRun& run);
+  void insert_event(Connection& c, std::int64_t run_id, std::optional<double> t, const std::string& kind,
+                    const std::string& payload_json);
+
+  Options options_;
+  std::mutex writer_mutex_;
+  std::unique_ptr<Connection> writer_;
+  struct Reader;
+  std::vector<std::unique_ptr<Reader>> readers_;
+  std::atomic<unsigned> next_reader_{0};
+};
+
+}  // namespace pealab::db

@@ -1,0 +1,65 @@
+-- The current pealab database schema, in one piece (PRAGMA user_version = 2).
+-- Databases are built and upgraded only by db/migrations/NNNN_*.sql, applied in order at start;
+-- this file is the readable sum of them, and tests/db/migrations_test.cpp proves the two agree.
+
+CREATE TABLE suites (
+  id         INTEGER PRIMARY KEY AUTOINCREMENT,
+  kind       TEXT NOT NULL,                   -- 'paper'
+  gains      TEXT NOT NULL,                   -- 'paper' | 'tuned' | 'both'
+  created_at TEXT NOT NULL,
+  jobs       TEXT NOT NULL,                   -- JSON array: one descriptor per run, in suite order
+  result     TEXT                             -- JSON {rows, claims} once evaluated (a cache)
+);
+
+CREATE TABLE runs (
+  id          INTEGER PRIMARY KEY AUTOINCREMENT,
+  name        TEXT    NOT NULL,
+  scenario    TEXT    NOT NULL DEFAULT '',
+  status      TEXT    NOT NULL CHECK (status IN ('queued', 'running', 'completed', 'diverged',
+                                                 'stopped', 'failed', 'interrupted')),
+  pace        TEXT    NOT NULL CHECK (pace IN ('fast', 'realtime')),
+  controller  TEXT    NOT NULL,
+  backend     TEXT    NOT NULL,
+  config      TEXT    NOT NULL,               -- canonical experiment JSON, every default spelled out
+  dt          REAL    NOT NULL,               -- s
+  total_steps INTEGER NOT NULL,
+  steps_done  INTEGER NOT NULL DEFAULT 0,
+  created_at  TEXT    NOT NULL,               -- ISO 8601 UTC
+  started_at  TEXT,
+  finished_at TEXT,
+  metrics     TEXT,                           -- JSON, NULL until the run ends
+  e_rl        REAL,                           -- copies of metrics, for sorting
+  e_rms       REAL,
+  e_max       REAL,
+  error       TEXT,                           -- divergence / failure / interruption reason
+  version     TEXT    NOT NULL,               -- pealab version that ran it
+  suite_id    INTEGER REFERENCES suites (id) ON DELETE SET NULL
+);
+CREATE INDEX runs_by_created ON runs (created_at);
+CREATE INDEX runs_by_status ON runs (status);
+CREATE INDEX runs_by_suite ON runs (suite_id);
+
+-- One row per recorded channel; samples are raw little-endian IEEE-754 float64 ('f64le').
+CREATE TABLE traces (
+  id       INTEGER PRIMARY KEY,
+  run_id   INTEGER NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
+  idx      INTEGER NOT NULL,                  -- channel order (t first)
+  channel  TEXT    NOT NULL,
+  dt       REAL    NOT NULL,
+  samples  INTEGER NOT NULL,
+  encoding TEXT    NOT NULL DEFAULT 'f64le',
+  data     BLOB    NOT NULL,
+  UNIQUE (run_id, idx),
+  UNIQUE (run_id, channel)
+);
+
+-- Live parameter changes, stop requests, warnings and status changes, in order.
+CREATE TABLE events (
+  id         INTEGER PRIMARY KEY,
+  run_id     INTEGER NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
+  t          REAL,                            -- run time (s) when it took effect; NULL outside the loop
+  kind       TEXT    NOT NULL CHECK (kind IN ('param', 'stop', 'warning', 'status')),
+  payload    TEXT    NOT NULL,                -- JSON object
+  created_at TEXT    NOT NULL
+);
+CREATE INDEX events_by_run ON events (run_id, id);

@@ -1,0 +1,2 @@
+pealab_test(run_store_test run_store_test.cpp pealab_db)
+pealab_test(migrations_test migrations_test.cpp pealab_db)

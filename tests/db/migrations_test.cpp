@@ -1,0 +1,121 @@
+// The migrations build the schema that db/schema.sql describes, table by table and column by
+// column, and they are numbered without gaps.
+#include <gtest/gtest.h>
+
+#include <map>
+
+#include "db/migrations.hpp"
+#include "db/run_store.hpp"
+#include "db/sqlite.hpp"
+#include "temp_db.hpp"
+
+using namespace pealab::db;
+
+namespace {
+
+// A structural description of a schema: per table its columns (name, type, notnull, default,
+// pk), foreign keys and indexes, in a form that does not depend on how the DDL was spelled.
+std::map<std::string, std::string> describe(Connection& c) {
+  std::map<std::string, std::string> out;
+  std::vector<std::string> tables;
+  {
+    auto s = c.prepare("SELECT name FROM sqlite_master WHERE type = 'table' AND name NOT LIKE 'sqlite_%' ORDER BY name");
+    while (s.step()) tables.push_back(s.text(0));
+  }
+  for (const auto& t : tables) {
+    std::string d;
+    {
+      auto s = c.prepare("SELECT name, type, \"notnull\", dflt_value, pk FROM pragma_table_info(?1) ORDER BY name");
+      s.bind(1, t);
+      while (s.step())
+        d += "col " + s.text(0) + " " + s.text(1) + " nn=" + s.text(2) + " def=" + s.text(3) + " pk=" + s.text(4) + "\n";
+    }
+    {
+      auto s = c.prepare("SELECT \"table\", \"from\", \"to\", on_delete FROM pragma_foreign_key_list(?1) ORDER BY \"from\"");
+      s.bind(1, t);
+      while (s.step()) d += "fk " + s.text(1) + " -> " + s.text(0) + "." + s.text(2) + " " + s.text(3) + "\n";
+    }
+    {
+      auto s = c.prepare(
+          "SELECT il.name, il.\"unique\", group_concat(ii.name, ',') FROM pragma_index_list(?1) il, "
+          "pragma_index_info(il.name) ii GROUP BY il.name ORDER BY il.\"unique\", group_concat(ii.name, ',')");
+      s.bind(1, t);
+      // Automatic indexes (UNIQUE constraints) have generated names: describe them by columns.
+      while (s.step()) {
+        const std::string name = s.text(0).rfind("sqlite_autoindex", 0) == 0 ? "(auto)" : s.text(0);
+        d += "index " + name + " unique=" + s.text(1) + " on " + s.text(2) + "\n";
+      }
+    }
+    {
+      auto s = c.prepare("SELECT sql FROM sqlite_master WHERE type = 'table' AND name = ?1");
+      s.bind(1, t);
+      s.step();
+      // CHECK constraints live only in the DDL text: keep them, whitespace-normalised.
+      std::string sql = s.text(0), checks;
+      for (std::size_t p = sql.find("CHECK"); p != std::string::npos; p = sql.find("CHECK", p + 1)) {
+        int depth = 0;
+        std::size_t q = sql.find('(', p);
+        std::size_t e = q;
+        for (; e < sql.size(); ++e) {
+          if (sql[e] == '(') ++depth;
+          if (sql[e] == ')' && --depth == 0) break;
+        }
+        std::string ck;
+        for (char ch : sql.substr(q, e - q + 1))
+          if (ch != ' ' && ch != '\n') ck += ch;
+        checks += "check " + ck + "\n";
+      }
+      d += checks;
+    }
+    out[t] = d;
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(Migrations, NumberedWithoutGaps) {
+  ASSERT_GT(kMigrationCount, 0u);
+  for (std::size_t i = 0; i < kMigrationCount; ++i) EXPECT_EQ(kMigrations[i].version, static_cast<int>(i) + 1);
+  EXPECT_EQ(RunStore::latest_schema_version(), static_cast<int>(kMigrationCount));
+}
+
+TEST(Migrations, BuildTheSchemaOfSchemaSql) {
+  pealab::test::TempDb tmp;
+  { RunStore store(tmp.path("migrated.db")); EXPECT_EQ(store.schema_version(), RunStore::latest_schema_version()); }
+  Connection migrated(tmp.path("migrated.db"), false);
+  Connection direct(tmp.path("direct.db"), true);
+  direct.exec_script(kSchemaSql);
+  const auto a = describe(migrated), b = describe(direct);
+  ASSERT_EQ(a.size(), b.size());
+  for (const auto& [table, d] : b) {
+    ASSERT_TRUE(a.count(table)) << "schema.sql has table " << table << " that the migrations do not create";
+    EXPECT_EQ(a.at(table), d) << "table " << table << " differs between migrations and schema.sql";
+  }
+}
+
+TEST(Migrations, UpgradeFromVersionOneKeepsRuns) {
+  pealab::test::TempDb tmp;
+  const std::string path = tmp.path();
+  {
+    Connection c(path, true);
+    c.exec_script("BEGIN;");
+    c.exec_script(kMigrations[0].sql);
+    c.exec_script("PRAGMA user_version = 1; COMMIT;");
+    c.exec_script(
+        "INSERT INTO runs (name, status, pace, controller, backend, config, dt, total_steps, created_at, version) "
+        "VALUES ('old', 'completed', 'fast', 'open_loop', 'sim', '{}', 0.0002, 10, '2026-01-01T00:00:00.000Z', '0.0.1')");
+  }
+  RunStore store(path);
+  EXPECT_EQ(store.schema_version(), RunStore::latest_schema_version());
+  auto run = store.get_run(1);
+  ASSERT_TRUE(run);
+  EXPECT_EQ(run->name, "old");
+  EXPECT_FALSE(run->suite_id);
+}
+
+TEST(Migrations, RefusesANewerDatabase) {
+  pealab::test::TempDb tmp;
+  { Connection c(tmp.path(), true); c.exec_script("PRAGMA user_version = 999;"); }
+  EXPECT_THROW(RunStore store(tmp.path()), DbError);
+}
