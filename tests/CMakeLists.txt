@@ -9,4 +9,6 @@ function(pealab_test name src)
 endfunction()
 
 add_subdirectory(core)
+add_subdirectory(server/json)
+add_subdirectory(server/cli)
 add_subdirectory(db)

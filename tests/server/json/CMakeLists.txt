@@ -1,0 +1,1 @@
+pealab_test(experiment_json_test experiment_json_test.cpp pealab_server)

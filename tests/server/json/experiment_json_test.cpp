@@ -1,0 +1,144 @@
+#include "json/experiment_json.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+namespace pealab::json {
+namespace {
+
+using nlohmann::json;
+
+const json kExample = json::parse(R"({
+  "name": "sine 10 Hz", "duration": 5.0, "settle": 1.0, "dt": 0.0002, "seed": 1,
+  "backend": {"type": "sim", "plant": {}, "noise_std": 0.0, "quantize": true},
+  "reference": {"type": "sine", "amplitude": 2.0, "frequency": 10.0, "offset": 5.0},
+  "disturbances": [{"type": "step", "time": 2.5, "amplitude": 1.0}],
+  "controller": {"type": "open_loop", "params": {}},
+  "metrics": {"from": 4.0, "to": 5.0}})");
+
+// Applies `patch` (a JSON merge patch) to the example and returns the error, or "" if it parsed.
+ConfigError error_for(const json& patch) {
+  json j = kExample;
+  j.merge_patch(patch);
+  try {
+    parse_experiment(j);
+  } catch (const ConfigError& e) {
+    return e;
+  }
+  return ConfigError("<none>", "parsed without error");
+}
+
+TEST(ExperimentJson, ExampleFromTheIssueParses) {
+  const ExperimentConfig c = parse_experiment(kExample);
+  EXPECT_EQ(c.name, "sine 10 Hz");
+  EXPECT_EQ(c.reference.type, ReferenceConfig::Type::kSine);
+  EXPECT_EQ(c.reference.frequency, 10.0);
+  ASSERT_EQ(c.disturbances.size(), 1u);
+  EXPECT_EQ(c.disturbances[0].time, 2.5);
+  EXPECT_EQ(c.metrics.from, 4.0);
+  EXPECT_EQ(c.backend.plant, PeaStage::default_params());
+  EXPECT_EQ(c.controller.params.size(), 2u);
+}
+
+TEST(ExperimentJson, EmptyObjectIsAllDefaults) {
+  const ExperimentConfig c = parse_experiment(json::object());
+  EXPECT_EQ(c.dt, 2e-4);
+  EXPECT_EQ(c.duration, 5.0);
+  EXPECT_EQ(c.controller.type, "open_loop");
+  EXPECT_EQ(c.metrics.to, 5.0);
+}
+
+TEST(ExperimentJson, OutOfRangeNamesFieldValueAndRange) {
+  const auto e = error_for({{"reference", {{"frequency", -3}}}});
+  EXPECT_EQ(e.field(), "reference.frequency");
+  const std::string what = e.what();
+  EXPECT_NE(what.find("-3"), std::string::npos) << what;
+  EXPECT_NE(what.find("[0.0001, 10000] Hz"), std::string::npos) << what;
+}
+
+TEST(ExperimentJson, EachBadFieldIsNamed) {
+  const std::pair<json, std::string> cases[] = {
+      {{{"durashun", 3}}, "durashun"},
+      {{{"duration", 1e9}}, "duration"},
+      {{{"duration", "long"}}, "duration"},
+      {{{"dt", 0}}, "dt"},
+      {{{"seed", -1}}, "seed"},
+      {{{"seed", 1.5}}, "seed"},
+      {{{"name", 5}}, "name"},
+      {{{"backend", {{"type", "daq"}}}}, "backend.type"},
+      {{{"backend", {{"plant", {{"k", "big"}}}}}}, "backend.plant.k"},
+      {{{"backend", {{"plant", {{"stiffness", 1}}}}}}, "backend.plant.stiffness"},
+      {{{"backend", {{"plant", {{"k", -5}}}}}}, "backend.plant.k"},
+      {{{"backend", {{"plant", {{"u_max", -1}}}}}}, "backend.plant.u_max"},
+      {{{"backend", {{"plant", {{"dac_bits", 12.5}}}}}}, "backend.plant.dac_bits"},
+      {{{"backend", {{"quantize", "yes"}}}}, "backend.quantize"},
+      {{{"backend", {{"noise_std", 1e300}}}}, "backend.noise_std"},
+      {{{"reference", {{"type", "square"}}}}, "reference.type"},
+      {{{"reference", {{"phase", 1}}}}, "reference.phase"},
+      {{{"reference", {{"type", "multisine"}, {"frequency", nullptr}, {"amplitude", nullptr}, {"tones", json::array({{{"amplitude", 1}, {"frequency", -1}}})}}}},
+       "reference.tones[0].frequency"},
+      {{{"disturbances", json::array({{{"type", "step"}}, {{"time", "soon"}}})}}, "disturbances[1].time"},
+      {{{"disturbances", json::array({{{"type", "ramp"}}})}}, "disturbances[0].type"},
+      {{{"controller", {{"type", "pid"}}}}, "controller.type"},
+      {{{"controller", {{"params", {{"zz", 1}}}}}}, "controller.params.zz"},
+      {{{"controller", {{"params", {{"k", 0}}}}}}, "controller.params.k"},
+      {{{"metrics", {{"from", 9}}}}, "metrics.from"},
+      {{{"metrics", {{"to", 1}}}}, "metrics.to"},
+      {{{"limits", {{"max_abs_x", -1}}}}, "limits.max_abs_x"},
+  };
+  for (const auto& [patch, field] : cases) {
+    const auto e = error_for(patch);
+    EXPECT_EQ(e.field(), field) << patch.dump() << " -> " << e.what();
+  }
+}
+
+TEST(ExperimentJson, RunsThatAskForTooMuchMemoryAreRefused) {
+  const auto e = error_for({{"duration", 3000}, {"dt", 1e-6}});
+  EXPECT_EQ(e.field(), "duration");
+  EXPECT_NE(std::string(e.what()).find("samples"), std::string::npos);
+}
+
+TEST(ExperimentJson, SyntaxErrorsAreConfigErrors) {
+  EXPECT_THROW(parse_experiment_text("{\"duration\": NaN}"), ConfigError);
+  EXPECT_THROW(parse_experiment_text("{\"duration\": 5"), ConfigError);
+  EXPECT_THROW(parse_experiment_text("[1, 2]"), ConfigError);
+}
+
+TEST(ExperimentJson, CanonicalFormRoundTrips) {
+  json j = kExample;
+  j["reference"] = {{"type", "multisine"}, {"offset", 5.5},
+                    {"tones", json::array({{{"amplitude", 2}, {"frequency", 2}}, {{"amplitude", 2}, {"frequency", 5}}})}};
+  j["backend"]["plant"] = {{"k", 33000}};
+  const ExperimentConfig a = parse_experiment(j);
+  const json canon = to_json(a);
+  EXPECT_EQ(canon["backend"]["plant"]["k"], 33000.0);
+  EXPECT_EQ(canon["backend"]["plant"].size(), PeaStage::schema().size());
+  const ExperimentConfig b = parse_experiment(canon);
+  EXPECT_EQ(to_json(b), canon);
+}
+
+TEST(ExperimentJson, EveryReferenceTypeRoundTrips) {
+  for (const char* ref : {R"({"type":"sine"})", R"({"type":"triangle","frequency":2})",
+                          R"({"type":"step","initial":1,"final":2,"time":0.1})",
+                          R"({"type":"chirp","f0":1,"f1":20,"sweep_time":2})",
+                          R"({"type":"samples","dt":0.01,"values":[1,2,3]})",
+                          R"({"type":"multisine","tones":[{"amplitude":1,"frequency":3}]})"}) {
+    json j = json::object();
+    j["reference"] = json::parse(ref);
+    const json canon = to_json(parse_experiment(j));
+    EXPECT_EQ(to_json(parse_experiment(canon)), canon) << ref;
+  }
+}
+
+TEST(ExperimentJson, MetricsNanIsNull) {
+  Metrics m;
+  m.e_rl = NAN;
+  const json j = to_json(m);
+  EXPECT_TRUE(j["e_rl"].is_null());
+  EXPECT_EQ(j["e_rms"], 0.0);
+}
+
+}  // namespace
+}  // namespace pealab::json
