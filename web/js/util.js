@@ -1,0 +1,136 @@
+// Small helpers shared by the views: DOM building, number and date formatting, labels.
+
+/** h('div.cls#id', {attrs, on: {click}}, ...children): a tiny hyperscript. */
+export function h(spec, attrs, ...children) {
+  if (attrs === null || typeof attrs !== 'object' || attrs instanceof Node || Array.isArray(attrs)) {
+    if (attrs !== undefined && attrs !== null) children.unshift(attrs);
+    attrs = {};
+  }
+  const m = /^([a-z0-9-]+)?((?:[.#][\w-]+)*)$/i.exec(spec);
+  const el = document.createElement((m && m[1]) || 'div');
+  if (m && m[2]) {
+    for (const part of m[2].match(/[.#][\w-]+/g)) {
+      if (part[0] === '.') el.classList.add(part.slice(1));
+      else el.id = part.slice(1);
+    }
+  }
+  for (const [k, v] of Object.entries(attrs)) {
+    if (v === undefined || v === null || v === false) continue;
+    if (k === 'on') for (const [ev, fn] of Object.entries(v)) el.addEventListener(ev, fn);
+    else if (k === 'class') el.className += (el.className ? ' ' : '') + v;
+    else if (k === 'style' && typeof v === 'object') Object.assign(el.style, v);
+    else if (k === 'dataset') Object.assign(el.dataset, v);
+    else if (k in el && typeof v !== 'string') el[k] = v;
+    else if (k === 'value' || k === 'checked' || k === 'disabled' || k === 'selected') el[k] = v;
+    else el.setAttribute(k, v === true ? '' : v);
+  }
+  append(el, children);
+  return el;
+}
+
+function append(el, children) {
+  for (const c of children) {
+    if (c === null || c === undefined || c === false) continue;
+    if (Array.isArray(c)) append(el, c);
+    else el.append(c instanceof Node ? c : document.createTextNode(String(c)));
+  }
+}
+
+export function clear(el) { while (el.firstChild) el.firstChild.remove(); return el; }
+
+/** A number with `digits` significant digits, or an em dash for null/NaN. */
+export function fmt(v, digits = 4) {
+  if (v === null || v === undefined || typeof v !== 'number' || !Number.isFinite(v)) return '—';
+  if (v === 0) return '0';
+  const a = Math.abs(v);
+  if (a >= 1e6 || a < 1e-4) return v.toExponential(Math.max(0, digits - 1));
+  return Number(v.toPrecision(digits)).toString();
+}
+
+/** Fixed decimals the way the paper prints Table 2 (4 decimals). */
+export function fixed(v, decimals = 4) {
+  if (v === null || v === undefined || typeof v !== 'number' || !Number.isFinite(v)) return '—';
+  if (v !== 0 && Math.abs(v) < 10 ** -decimals) return v.toExponential(1);
+  return v.toFixed(decimals);
+}
+
+export function fmtDate(iso) {
+  if (!iso) return '—';
+  const d = new Date(iso);
+  if (Number.isNaN(d.getTime())) return iso;
+  const pad = (n) => String(n).padStart(2, '0');
+  return `${d.getFullYear()}-${pad(d.getMonth() + 1)}-${pad(d.getDate())} ${pad(d.getHours())}:${pad(d.getMinutes())}:${pad(d.getSeconds())}`;
+}
+
+export function fmtDuration(s) {
+  if (!Number.isFinite(s)) return '—';
+  if (s < 1) return `${Math.round(s * 1000)} ms`;
+  if (s < 120) return `${s.toFixed(1)} s`;
+  return `${Math.floor(s / 60)} min ${Math.round(s % 60)} s`;
+}
+
+export const CONTROLLER_LABELS = {
+  open_loop: 'Open loop',
+  pid_dob: 'PID+DOB',
+  asmc: 'ASMC',
+  olnn_smc: 'OLNN-SMC',
+};
+export const controllerLabel = (t) => CONTROLLER_LABELS[t] || t || '—';
+/** Table 2's column order. */
+export const CONTROLLER_ORDER = ['open_loop', 'pid_dob', 'asmc', 'olnn_smc'];
+
+export const SCENARIO_LABELS = {
+  'sine_0.1hz': '0.1 Hz',
+  sine_1hz: '1 Hz',
+  sine_2hz: '2 Hz',
+  sine_10hz: '10 Hz',
+  'hybrid_2+5hz': 'Hybrid',
+};
+export const scenarioLabel = (s) => SCENARIO_LABELS[s] || s || '—';
+export const SCENARIO_ORDER = ['sine_0.1hz', 'sine_1hz', 'sine_2hz', 'sine_10hz', 'hybrid_2+5hz'];
+
+export const FINISHED = new Set(['completed', 'diverged', 'stopped', 'failed', 'interrupted']);
+export const ACTIVE = new Set(['queued', 'running']);
+
+export function statusBadge(status) {
+  return h(`span.badge.status-${status || 'unknown'}`, status || 'unknown');
+}
+
+/** Colours of compared runs (Okabe-Ito, distinguishable by colour-blind readers). */
+export const RUN_COLORS = ['#0072B2', '#D55E00', '#009E73', '#CC79A7', '#E69F00', '#56B4E9'];
+
+export function debounce(fn, ms) {
+  let t = null;
+  const d = (...args) => { clearTimeout(t); t = setTimeout(() => fn(...args), ms); };
+  d.cancel = () => clearTimeout(t);
+  return d;
+}
+
+/** A short, screen-reader-announced message at the bottom of the window. */
+export function toast(message, kind = 'info', ms = 4000) {
+  const box = document.getElementById('toasts');
+  if (!box) return;
+  const el = h(`div.toast.toast-${kind}`, { role: kind === 'error' ? 'alert' : 'status' }, message);
+  box.append(el);
+  setTimeout(() => el.remove(), ms);
+}
+
+/** Flattens {a: {b: 1}, c: [{d: 2}]} to {"a.b": 1, "c[0].d": 2} (the server's field-path syntax). */
+export function flatten(obj, prefix = '', out = {}) {
+  if (Array.isArray(obj)) {
+    if (obj.length === 0) out[prefix] = '[]';
+    else if (obj.length > 64 && obj.every((v) => typeof v === 'number')) out[prefix] = `[${obj.length} numbers]`;
+    else obj.forEach((v, i) => flatten(v, `${prefix}[${i}]`, out));
+  } else if (obj && typeof obj === 'object') {
+    const keys = Object.keys(obj);
+    if (keys.length === 0) out[prefix] = '{}';
+    for (const k of keys) flatten(obj[k], prefix ? `${prefix}.${k}` : k, out);
+  } else {
+    out[prefix] = obj;
+  }
+  return out;
+}
+
+export function runLabel(run) {
+  return `#${run.id} ${controllerLabel(run.controller)}`;
+}

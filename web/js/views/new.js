@@ -1,0 +1,483 @@
+// New experiment: a preset of the paper's scenarios, or an experiment built field by field from
+// the server's schemas (GET /api/controllers, /api/plant, /api/presets). Every number is checked
+// against its range before sending; the server's {"error", "field"} lands next to that field.
+import { get, post, schemas, ApiError } from '../api.js';
+import { h, clear, toast, controllerLabel, CONTROLLER_ORDER } from '../util.js';
+
+// Ranges mirror server/json/experiment_json.cpp; the server stays the authority (it also bounds
+// samples x channels per run, which only it knows).
+const GENERAL = [
+  { path: 'duration', label: 'Duration', unit: 's', min: 0, max: 1e5, help: 'Run time after t = 0.' },
+  { path: 'settle', label: 'Settle', unit: 's', min: 0, max: 1e5, help: 'Hold before t = 0: the reference holds its t = 0 value while the controller runs.' },
+  { path: 'dt', label: 'Sample period dt', unit: 's', min: 1e-6, max: 0.1, help: 'Control and sample period (0.0002 s = 5 kHz, the paper\'s).' },
+  { path: 'seed', label: 'Seed', unit: '', min: 0, max: 9007199254740991, integer: true, help: 'Seeds the sensor noise: same seed, same trace.' },
+];
+const POS = 1e4;
+const AMP = { name: 'amplitude', label: 'Amplitude', unit: 'um', min: 0, max: POS, help: 'Half the peak-to-peak range.' };
+const OFF = { name: 'offset', label: 'Offset', unit: 'um', min: -POS, max: POS, help: 'Centre of the motion.' };
+const FREQ = { name: 'frequency', label: 'Frequency', unit: 'Hz', min: 1e-4, max: 1e4, help: '' };
+const REFERENCES = {
+  sine: { label: 'Sine', help: 'xd = offset − amplitude·cos(2π f t): starts at rest at its lowest point.', fields: [AMP, FREQ, OFF] },
+  triangle: { label: 'Triangle', help: 'Constant-speed sweeps between offset ± amplitude.', fields: [AMP, FREQ, OFF] },
+  multisine: { label: 'Multisine', help: 'Sum of tones about an offset (the paper\'s hybrid 2 + 5 Hz).', fields: [{ ...OFF, help: 'Centre of the motion (5.5 um in the hybrid test).' }] },
+  step: {
+    label: 'Step', help: 'From initial to final at the given time.', fields: [
+      { name: 'initial', label: 'Initial', unit: 'um', min: -POS, max: POS, help: '' },
+      { name: 'final', label: 'Final', unit: 'um', min: -POS, max: POS, help: '' },
+      { name: 'time', label: 'Step time', unit: 's', min: 0, max: 1e6, help: '' },
+    ],
+  },
+  chirp: {
+    label: 'Chirp', help: 'Sine sweep from f0 to f1 over sweep_time.', fields: [AMP, OFF,
+      { name: 'f0', label: 'f0', unit: 'Hz', min: 0, max: 1e4, help: 'Start frequency.' },
+      { name: 'f1', label: 'f1', unit: 'Hz', min: 0, max: 1e4, help: 'End frequency.' },
+      { name: 'sweep_time', label: 'Sweep time', unit: 's', min: 1e-3, max: 1e6, help: '' }],
+  },
+};
+const TONE = [
+  { name: 'amplitude', label: 'Amplitude', unit: 'um', min: 0, max: POS, help: '' },
+  { name: 'frequency', label: 'Frequency', unit: 'Hz', min: 1e-4, max: 1e4, help: '' },
+];
+const DIST = [
+  { name: 'time', label: 'Step at', unit: 's', min: -1e5, max: 1e5, help: '' },
+  { name: 'amplitude', label: 'Amplitude', unit: 'um', min: -1e3, max: 1e3, help: 'Equivalent static displacement at the input.' },
+];
+const LIMITS = [
+  { path: 'limits.max_abs_u_cmd', label: 'Max |u command|', unit: 'V', min: 1e-3, max: 1e12, help: 'Beyond this the run ends as diverged.' },
+  { path: 'limits.max_abs_x', label: 'Max |x|', unit: 'um', min: 1e-3, max: 1e12, help: 'Beyond this the run ends as diverged.' },
+];
+const NOISE = { path: 'backend.noise_std', label: 'Sensor noise σ', unit: 'um', min: 0, max: 100, help: 'White Gaussian noise on x before the ADC.' };
+
+const DEFAULT_EXPERIMENT = {
+  name: 'experiment', scenario: '', duration: 5, settle: 1, dt: 0.0002, seed: 1,
+  backend: { type: 'sim', plant: {}, noise_std: 0, quantize: true },
+  reference: { type: 'sine', amplitude: 2, frequency: 1, offset: 5 },
+  disturbances: [],
+  controller: { type: 'olnn_smc', params: {} },
+  metrics: { from: 0, to: 5 },
+  limits: { max_abs_u_cmd: 1e4, max_abs_x: 1e3 },
+};
+
+const clone = (o) => JSON.parse(JSON.stringify(o));
+
+/** Parses the text of a number field; returns {value} or {error}. */
+export function parseNumber(text, spec) {
+  const s = String(text).trim();
+  if (s === '') return { error: 'required' };
+  if (!/^[-+]?(\d+\.?\d*|\.\d+)(e[-+]?\d+)?$/i.test(s)) return { error: 'not a number' };
+  const v = Number(s);
+  if (!Number.isFinite(v)) return { error: 'not a finite number' };
+  if (spec.integer && !Number.isInteger(v)) return { error: 'must be an integer' };
+  if (v < spec.min || v > spec.max) return { error: `out of range [${spec.min}, ${spec.max}]${spec.unit && spec.unit !== '-' ? ` ${spec.unit}` : ''}` };
+  return { value: v };
+}
+
+export async function mount(root, route) {
+  root.append(h('div.view-head', h('h1', 'New experiment'), h('span.spacer'), h('span.muted.small', 'Loading schemas…')));
+  let sch;
+  try {
+    sch = await schemas();
+  } catch (e) {
+    root.append(h('div.form-banner', `Cannot load the schemas: ${e.message}`));
+    return null;
+  }
+  const controllers = [...sch.controllers].sort((a, b) => orderOf(a.type) - orderOf(b.type));
+  const plant = sch.plant;
+  const presets = sch.presets || [];
+
+  let exp = clone(DEFAULT_EXPERIMENT);
+  let presetId = null;
+  let pace = 'fast';
+  const fromRun = route.query.get('from');
+  if (fromRun) {
+    try {
+      const run = await get(`/api/runs/${encodeURIComponent(fromRun)}`);
+      exp = clone(run.config);
+      exp.backend.plant = plantOverrides(exp.backend.plant, plant.defaults);
+      pace = run.pace || 'fast';
+    } catch (e) { toast(`Run ${fromRun}: ${e.message}`, 'error'); }
+  } else if (route.query.get('preset')) {
+    const p = presets.find((x) => x.id === route.query.get('preset'));
+    if (p) { exp = mergeDefaults(p.experiment); presetId = p.id; }
+  } else if (presets.length) {
+    exp = mergeDefaults(presets[0].experiment);
+    presetId = presets[0].id;
+  }
+
+  clear(root);
+  const banner = h('div.form-banner', { role: 'alert' });
+  const form = h('form', { novalidate: true, 'aria-label': 'Experiment', on: { submit: (ev) => { ev.preventDefault(); submit(); } } });
+  const presetBox = h('div.presets', { role: 'group', 'aria-label': 'Presets' });
+  const body = h('div');
+  const jsonPre = h('pre.mono.small', { style: { whiteSpace: 'pre-wrap', margin: 0, maxHeight: '420px', overflow: 'auto' } });
+  const startBtn = h('button.btn.btn-primary', { type: 'submit', id: 'start-run' }, 'Start run');
+  const paceSeg = h('div.seg', { role: 'radiogroup', 'aria-label': 'Pace' },
+    ['fast', 'realtime'].map((p) => h('label', h('input', { type: 'radio', name: 'pace', value: p, checked: p === pace, on: { change: () => { pace = p; } } }), p === 'fast' ? 'Fast' : 'Realtime')));
+
+  root.append(
+    h('div.view-head', h('h1', 'New experiment'), h('span.spacer'),
+      h('span.muted.small', 'Fast runs as quickly as the core goes; realtime is paced to the wall clock so you can watch and tune it live.'),
+      paceSeg, startBtn),
+    banner,
+    form,
+  );
+  form.append(
+    h('section.panel', h('h2', 'Preset', h('span.muted.small', 'the paper\'s scenarios, ready to run — or edit any field below')), presetBox),
+    body,
+    h('section.panel', h('details', h('summary', 'Experiment JSON ', h('span.muted.small', '(what is sent to POST /api/runs)')), jsonPre)),
+    h('div.row-end', startBtn.cloneNode(true)),
+  );
+  form.querySelector('.row-end button').removeAttribute('id');
+  startBtn.addEventListener('click', (ev) => { ev.preventDefault(); submit(); });
+
+  function renderPresets() {
+    clear(presetBox);
+    for (const p of presets) {
+      const e = p.experiment || {};
+      const ctl = e.controller ? controllerLabel(e.controller.type) : '';
+      presetBox.append(h('button.preset', {
+        type: 'button', 'aria-pressed': String(p.id === presetId), dataset: { preset: p.id },
+        on: { click: () => { presetId = p.id; exp = mergeDefaults(p.experiment); renderAll(); } },
+      }, h('b', p.title || p.id), h('span', [ctl, e.duration ? `${e.duration} s` : ''].filter(Boolean).join(' · '))));
+    }
+    if (!presets.length) presetBox.append(h('p.muted', 'The server lists no presets.'));
+  }
+
+  // ---- fields -------------------------------------------------------------------------------
+  const specs = new Map(); // path -> spec of every number field on the form
+
+  function numberField(spec, value, extra = {}) {
+    specs.set(spec.path, spec);
+    const id = `f-${spec.path.replace(/[^\w]+/g, '-')}`;
+    const err = h('div.error', { id: `${id}-err`, role: 'alert' });
+    const input = h('input', {
+      id, type: 'text', inputmode: 'decimal', autocomplete: 'off', spellcheck: 'false', value: value === undefined || value === null ? '' : String(value),
+      dataset: { path: spec.path }, 'aria-describedby': `${id}-err ${id}-help`,
+      on: { input: () => { validateInput(input); onChange(); }, blur: () => validateInput(input) },
+    });
+    const unit = spec.unit && spec.unit !== '-' ? spec.unit : '';
+    const field = h('div.field', { dataset: { field: spec.path } },
+      h('label', { for: id }, spec.label || spec.path, unit ? h('span.unit', unit) : null),
+      input,
+      h('div.range', `[${fmtBound(spec.min)}, ${fmtBound(spec.max)}]${extra.defaultValue !== undefined ? ` · default ${fmtBound(extra.defaultValue)}` : ''}`),
+      spec.help ? h('div.help', { id: `${id}-help` }, spec.help) : null,
+      err);
+    if (extra.defaultValue !== undefined) {
+      field.dataset.default = String(extra.defaultValue);
+      const mark = () => field.classList.toggle('changed', input.value.trim() !== '' && Number(input.value) !== extra.defaultValue);
+      input.addEventListener('input', mark);
+      mark();
+    }
+    return field;
+  }
+
+  function textField(path, label, value, help) {
+    const id = `f-${path}`;
+    const input = h('input', { id, type: 'text', value: value || '', dataset: { path, kind: 'text' }, maxlength: path === 'name' ? 200 : 100, on: { input: onChange } });
+    return h('div.field', { dataset: { field: path } }, h('label', { for: id }, label), input, help ? h('div.help', help) : null, h('div.error', { role: 'alert' }));
+  }
+
+  function validateInput(input) {
+    const spec = specs.get(input.dataset.path);
+    if (!spec) return true;
+    const r = parseNumber(input.value, spec);
+    setError(input.dataset.path, r.error || '');
+    return !r.error;
+  }
+
+  function setError(path, message) {
+    const field = form.querySelector(`[data-field="${cssEscape(path)}"]`);
+    if (!field) return false;
+    const input = field.querySelector('input, select');
+    const err = field.querySelector('.error');
+    if (err) err.textContent = message;
+    if (input) input.setAttribute('aria-invalid', message ? 'true' : 'false');
+    return true;
+  }
+
+  function clearErrors() {
+    form.querySelectorAll('.field .error').forEach((e) => { e.textContent = ''; });
+    form.querySelectorAll('[aria-invalid]').forEach((e) => e.setAttribute('aria-invalid', 'false'));
+    banner.textContent = '';
+  }
+
+  // ---- sections -----------------------------------------------------------------------------
+  function renderAll() {
+    specs.clear();
+    clear(body);
+    renderPresets();
+    body.append(generalSection(), referenceSection(), disturbanceSection(), controllerSection(), plantSection(), advancedSection());
+    onChange();
+  }
+
+  function generalSection() {
+    return h('section.panel', h('h2', 'Run'),
+      h('div.form-grid',
+        textField('name', 'Name', exp.name, 'Shown in the runs table.'),
+        textField('scenario', 'Scenario tag', exp.scenario, 'e.g. sine_1hz; groups runs in Table 2.'),
+        GENERAL.map((s) => numberField(s, exp[s.path]))));
+  }
+
+  function referenceSection() {
+    const ref = exp.reference || { type: 'sine' };
+    const fieldsBox = h('div');
+    const select = h('select', { id: 'f-reference-type', dataset: { path: 'reference.type', kind: 'select' } },
+      Object.entries(REFERENCES).map(([k, v]) => h('option', { value: k, selected: ref.type === k }, v.label)),
+      ref.type === 'samples' ? h('option', { value: 'samples', selected: true }, 'Samples (from the preset)') : null);
+    const help = h('div.help');
+    const draw = () => {
+      clear(fieldsBox);
+      const type = select.value;
+      if (type === 'samples') {
+        help.textContent = `${(ref.values || []).length} stored positions every ${ref.dt} s, held between samples (kept as loaded).`;
+        return;
+      }
+      const def = REFERENCES[type];
+      help.textContent = def.help;
+      fieldsBox.append(h('div.form-grid', def.fields.map((f) => numberField({ ...f, path: `reference.${f.name}` }, ref[f.name] ?? defaultRef(type)[f.name]))));
+      if (type === 'multisine') {
+        const tones = ref.tones && ref.tones.length ? ref.tones : [{ amplitude: 2, frequency: 2 }, { amplitude: 2, frequency: 5 }];
+        ref.tones = tones;
+        const list = h('div', { dataset: { list: 'tones' } });
+        const drawTones = () => {
+          clear(list);
+          tones.forEach((t, i) => list.append(h('div.list-row',
+            h('b.small', { style: { width: '56px' } }, `tone ${i + 1}`),
+            TONE.map((f) => numberField({ ...f, path: `reference.tones[${i}].${f.name}` }, t[f.name])),
+            h('button.btn.btn-sm', { type: 'button', disabled: tones.length <= 1, 'aria-label': `Remove tone ${i + 1}`, on: { click: () => { readForm(); tones.splice(i, 1); drawTones(); onChange(); } } }, 'Remove'))));
+          list.append(h('div.list-row', h('button.btn.btn-sm', { type: 'button', disabled: tones.length >= 64, on: { click: () => { readForm(); tones.push({ amplitude: 1, frequency: 1 }); drawTones(); onChange(); } } }, '+ Add tone')));
+        };
+        drawTones();
+        fieldsBox.append(h('h3', { style: { marginTop: '10px' } }, 'Tones'), list);
+      }
+    };
+    select.addEventListener('change', () => { readForm(); exp.reference = { ...defaultRef(select.value), type: select.value }; draw(); onChange(); });
+    draw();
+    return h('section.panel', h('h2', 'Reference xd'),
+      h('div.inline-fields', h('div.field', { dataset: { field: 'reference.type' } }, h('label', { for: 'f-reference-type' }, 'Type'), select, h('div.error'))),
+      help, fieldsBox);
+  }
+
+  function disturbanceSection() {
+    const list = h('div');
+    const dist = exp.disturbances || (exp.disturbances = []);
+    const draw = () => {
+      clear(list);
+      if (!dist.length) list.append(h('p.muted.small', 'None. The paper\'s disturbance test adds a 1 um input step at 2.5 s.'));
+      dist.forEach((d, i) => list.append(h('div.list-row',
+        h('b.small', { style: { width: '56px' } }, `step ${i + 1}`),
+        DIST.map((f) => numberField({ ...f, path: `disturbances[${i}].${f.name}` }, d[f.name])),
+        h('button.btn.btn-sm', { type: 'button', 'aria-label': `Remove disturbance ${i + 1}`, on: { click: () => { readForm(); dist.splice(i, 1); draw(); onChange(); } } }, 'Remove'))));
+      list.append(h('div.list-row', h('button.btn.btn-sm', { type: 'button', disabled: dist.length >= 32, on: { click: () => { readForm(); dist.push({ type: 'step', time: 2.5, amplitude: 1 }); draw(); onChange(); } } }, '+ Add input step')));
+    };
+    draw();
+    return h('section.panel', h('h2', 'Disturbances'), list);
+  }
+
+  function controllerSection() {
+    const ctl = exp.controller || (exp.controller = { type: 'open_loop', params: {} });
+    const info0 = controllers.find((c) => c.type === ctl.type) || controllers[0];
+    const select = h('select', { id: 'f-controller-type', dataset: { path: 'controller.type', kind: 'select' } },
+      controllers.map((c) => h('option', { value: c.type, selected: c.type === info0.type }, c.label || controllerLabel(c.type))));
+    const desc = h('p.muted.small');
+    const grid = h('div.form-grid');
+    const presetBtns = h('div.row');
+    const draw = (values) => {
+      const info = controllers.find((c) => c.type === select.value);
+      desc.textContent = info.description || '';
+      clear(grid);
+      clear(presetBtns);
+      const defaults = info.defaults || Object.fromEntries((info.params || []).map((p) => [p.name, p.default]));
+      for (const p of info.params || []) {
+        grid.append(numberField({ path: `controller.params.${p.name}`, label: p.name, unit: p.unit, min: p.min, max: p.max, help: p.help },
+          values[p.name] ?? defaults[p.name] ?? p.default, { defaultValue: defaults[p.name] ?? p.default }));
+      }
+      if (!(info.params || []).length) grid.append(h('p.muted.small', 'No parameters.'));
+      const sets = { defaults, ...(info.presets || {}) };
+      for (const [name, vals] of Object.entries(sets)) {
+        if (!vals || !Object.keys(vals).length) continue;
+        presetBtns.append(h('button.btn.btn-sm', { type: 'button', on: { click: () => { draw({ ...defaults, ...(vals.params || vals) }); onChange(); } } },
+          name === 'defaults' ? 'Defaults' : name === 'paper' ? 'Paper gains (Table 1)' : name === 'tuned' ? 'Tuned gains' : name));
+      }
+    };
+    select.addEventListener('change', () => { draw({}); onChange(); });
+    draw(ctl.params || {});
+    return h('section.panel', h('h2', 'Controller'),
+      h('div.row', { style: { alignItems: 'flex-end', marginBottom: '6px' } },
+        h('div.field', { dataset: { field: 'controller.type' }, style: { width: '220px' } }, h('label', { for: 'f-controller-type' }, 'Type'), select, h('div.error')),
+        h('div', { style: { flex: 1 } }), presetBtns),
+      desc, grid);
+  }
+
+  function plantSection() {
+    const over = (exp.backend && exp.backend.plant) || {};
+    const n = Object.keys(over).length;
+    const grid = h('div.form-grid');
+    for (const p of plant.params) {
+      const def = plant.defaults ? plant.defaults[p.name] : p.default;
+      grid.append(numberField({ path: `backend.plant.${p.name}`, label: p.name, unit: p.unit, min: p.min, max: p.max, help: p.help, integer: /bits$|^nsub$/.test(p.name) },
+        over[p.name] ?? def, { defaultValue: def }));
+    }
+    const quant = h('input', { type: 'checkbox', id: 'f-quantize', dataset: { path: 'backend.quantize', kind: 'bool' }, checked: !exp.backend || exp.backend.quantize !== false, on: { change: onChange } });
+    return h('section.panel', h('details', { open: n > 0 },
+      h('summary', 'Plant and sensor ', h('span.muted.small', n ? `${n} override${n > 1 ? 's' : ''} of the reference stage` : 'the reference stage of PLANT.md (no overrides)')),
+      h('div.form-grid', { style: { marginTop: '8px' } },
+        numberField(NOISE, exp.backend ? exp.backend.noise_std ?? 0 : 0),
+        h('div.field', { dataset: { field: 'backend.quantize' } }, h('label', { for: 'f-quantize' }, 'Quantise'), h('div.row', quant, h('span.small', '16-bit DAC and ADC')), h('div.error'))),
+      h('h3', { style: { marginTop: '12px' } }, 'Stage parameters (changed values are sent as overrides)'),
+      grid));
+  }
+
+  function advancedSection() {
+    const m = exp.metrics || {};
+    return h('section.panel', h('details', { open: false },
+      h('summary', 'Metrics window and limits ', h('span.muted.small', `metrics over [${m.from ?? 0}, ${m.to ?? exp.duration}) s`)),
+      h('div.form-grid', { style: { marginTop: '8px' } },
+        numberField({ path: 'metrics.from', label: 'Metrics from', unit: 's', min: -1e5, max: 1e5, help: 'Start of the window of e_RL, e_rms, e_max (steady state).' }, m.from ?? 0),
+        numberField({ path: 'metrics.to', label: 'Metrics to', unit: 's', min: -1e5, max: 1e5, help: 'End of the window (≤ duration).' }, m.to ?? exp.duration),
+        LIMITS.map((s) => numberField(s, exp.limits ? exp.limits[s.path.split('.')[1]] : undefined)))));
+  }
+
+  // ---- form <-> JSON ------------------------------------------------------------------------
+  function readForm() {
+    const out = clone(exp);
+    out.backend = out.backend || { type: 'sim' };
+    out.backend.plant = {};
+    out.controller = { type: form.querySelector('#f-controller-type').value, params: {} };
+    const refType = form.querySelector('#f-reference-type').value;
+    if (refType !== 'samples') {
+      const tones = out.reference && out.reference.tones;
+      out.reference = { type: refType };
+      if (refType === 'multisine') out.reference.tones = (tones || []).map((t) => ({ ...t }));
+    }
+    out.disturbances = (out.disturbances || []).map((d) => ({ type: 'step', ...d }));
+    for (const input of form.querySelectorAll('[data-path]')) {
+      const path = input.dataset.path;
+      if (path === 'reference.type' || path === 'controller.type') continue;
+      let v;
+      if (input.dataset.kind === 'text') v = input.value;
+      else if (input.dataset.kind === 'bool') v = input.checked;
+      else {
+        const s = input.value.trim();
+        v = s === '' ? null : (Number.isFinite(Number(s)) ? Number(s) : s);
+        const field = input.closest('.field');
+        if (path.startsWith('backend.plant.') && field && field.dataset.default !== undefined && v === Number(field.dataset.default)) continue;
+      }
+      setPath(out, path, v);
+    }
+    exp = out;
+    return out;
+  }
+
+  function onChange() {
+    const e = readForm();
+    jsonPre.textContent = JSON.stringify({ ...e, pace }, null, 2);
+  }
+
+  function validateAll() {
+    let first = null;
+    for (const input of form.querySelectorAll('input[data-path]:not([data-kind])')) {
+      if (!validateInput(input) && !first) first = input;
+    }
+    // Cross-field checks the form can make on its own.
+    const e = readForm();
+    const cross = [];
+    if (typeof e.duration === 'number' && typeof e.dt === 'number' && e.duration < e.dt) cross.push(['duration', 'shorter than one sample (dt)']);
+    if (e.metrics && typeof e.metrics.from === 'number') {
+      if (e.metrics.from > e.duration) cross.push(['metrics.from', `after the end of the run (${e.duration} s)`]);
+      if (e.metrics.from < -(e.settle || 0)) cross.push(['metrics.from', `before the settle phase starts (−${e.settle} s)`]);
+      if (typeof e.metrics.to === 'number' && e.metrics.to < e.metrics.from) cross.push(['metrics.to', 'before metrics.from']);
+    }
+    for (const [path, msg] of cross) {
+      setError(path, msg);
+      const el = form.querySelector(`[data-path="${cssEscape(path)}"]`);
+      if (!first && el) first = el;
+    }
+    return first;
+  }
+
+  async function submit() {
+    clearErrors();
+    const bad = validateAll();
+    if (bad) {
+      const d = bad.closest('details');
+      if (d) d.open = true;
+      bad.focus();
+      banner.textContent = 'Some values are not valid; they are marked below. Nothing was sent.';
+      return;
+    }
+    const body = { ...readForm(), pace };
+    const buttons = root.querySelectorAll('button[type="submit"]');
+    buttons.forEach((b) => { b.disabled = true; });
+    try {
+      const res = await post('/api/runs', body);
+      toast(`Run #${res.id} ${res.status || 'queued'}`, 'ok');
+      location.hash = `#/live/${res.id}`;
+    } catch (err) {
+      if (err instanceof ApiError && err.field && setError(err.field, err.message)) {
+        const el = form.querySelector(`[data-path="${cssEscape(err.field)}"]`);
+        if (el) { const d = el.closest('details'); if (d) d.open = true; el.focus(); }
+        banner.textContent = `The server refused the experiment: ${err.field}: ${err.message}`;
+      } else {
+        banner.textContent = `The server refused the experiment${err.field ? ` (${err.field})` : ''}: ${err.message}`;
+      }
+    } finally {
+      buttons.forEach((b) => { b.disabled = false; });
+    }
+  }
+
+  renderAll();
+  root.dataset.ready = 'new';
+  return null;
+}
+
+function orderOf(type) {
+  const i = CONTROLLER_ORDER.indexOf(type);
+  return i < 0 ? 99 : i;
+}
+
+function mergeDefaults(e) {
+  const out = { ...clone(DEFAULT_EXPERIMENT), ...clone(e || {}) };
+  out.backend = { ...DEFAULT_EXPERIMENT.backend, ...(e && e.backend) };
+  out.backend.plant = { ...(out.backend.plant || {}) };
+  out.metrics = { from: 0, to: out.duration, ...(e && e.metrics) };
+  out.limits = { ...DEFAULT_EXPERIMENT.limits, ...(e && e.limits) };
+  out.controller = { type: 'open_loop', params: {}, ...(e && e.controller) };
+  return out;
+}
+
+function plantOverrides(plant, defaults) {
+  const out = {};
+  for (const [k, v] of Object.entries(plant || {})) if (!defaults || defaults[k] !== v) out[k] = v;
+  return out;
+}
+
+function defaultRef(type) {
+  switch (type) {
+    case 'step': return { initial: 3, final: 7, time: 0 };
+    case 'chirp': return { amplitude: 2, offset: 5, f0: 0.1, f1: 10, sweep_time: 5 };
+    case 'multisine': return { offset: 5.5, tones: [{ amplitude: 2, frequency: 2 }, { amplitude: 2, frequency: 5 }] };
+    default: return { amplitude: 2, frequency: 1, offset: 5 };
+  }
+}
+
+/** setPath(o, "a.b[2].c", v) */
+function setPath(obj, path, value) {
+  const keys = path.replace(/\[(\d+)\]/g, '.$1').split('.');
+  let o = obj;
+  for (let i = 0; i < keys.length - 1; i++) {
+    const k = keys[i];
+    if (o[k] === undefined || o[k] === null) o[k] = /^\d+$/.test(keys[i + 1]) ? [] : {};
+    o = o[k];
+  }
+  o[keys[keys.length - 1]] = value;
+}
+
+function fmtBound(v) {
+  if (!Number.isFinite(v)) return String(v);
+  const a = Math.abs(v);
+  if (a !== 0 && (a >= 1e5 || a < 1e-3)) return v.toExponential(0).replace('e+', 'e');
+  return String(v);
+}
+
+function cssEscape(s) { return window.CSS && CSS.escape ? CSS.escape(s) : s.replace(/["\\\]\[.]/g, '\\$&'); }
