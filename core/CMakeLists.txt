@@ -6,6 +6,10 @@ add_library(pealab_core STATIC
   plant/pea_stage.cpp
   backend/simulated_stage.cpp
   control/open_loop.cpp
+  control/pid_dob.cpp
+  control/asmc.cpp
+  control/online_neural_network.cpp
+  control/olnn_smc.cpp
   control/registry.cpp
   experiment/metrics.cpp
   experiment/experiment.cpp

@@ -1,7 +1,10 @@
 #include <array>
 
 #include "control/controller.hpp"
+#include "control/asmc.hpp"
+#include "control/olnn_smc.hpp"
 #include "control/open_loop.hpp"
+#include "control/pid_dob.hpp"
 
 namespace pealab {
 
@@ -12,9 +15,15 @@ std::unique_ptr<Controller> make(std::span<const double> params) {
 }
 
 // New controllers register here: type, label, description, schema, internals, factory.
-const std::array<ControllerInfo, 1> kRegistry{{
+const std::array<ControllerInfo, 4> kRegistry{{
     {"open_loop", "Open loop", "u = xd k/a: static inverse of the identified DC gain (no feedback)",
      OpenLoop::param_schema(), OpenLoop::names(), &make<OpenLoop>},
+    {"pid_dob", "PID+DOB", "PID (eq. 46) with a disturbance observer on the identified model (eq. 45, Section 5.1.1)",
+     PidDob::param_schema(), PidDob::names(), &make<PidDob>},
+    {"asmc", "ASMC", "adaptive sliding mode control with a nominal-model servo (eq. 47, Section 5.1.2)",
+     Asmc::param_schema(), Asmc::names(), &make<Asmc>},
+    {"olnn_smc", "OLNN-SMC", "online neural network (eqs. 8-17) + adaptive sliding mode (eqs. 28, 43, 44)",
+     OlnnSmc::param_schema(), OlnnSmc::names(), &make<OlnnSmc>},
 }};
 }  // namespace
 

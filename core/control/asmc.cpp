@@ -1,0 +1,75 @@
+#include "control/asmc.hpp"
+
+namespace pealab {
+
+namespace {
+constexpr std::array<ParamSpec, Asmc::kParamCount> kSchema{{
+    {"m_n", "-", 0.001, 1e-9, 1e6, "nominal model Gn: mass (Table 1); enters u_n only"},
+    {"b_n", "1/s", 1000.0, 0.0, 1e9, "nominal model Gn: damping (Table 1); enters u_n only"},
+    {"k_n", "1/s^2", 20000.0, 0.0, 1e12, "nominal model Gn: stiffness (Table 1); enters u_n only"},
+    {"k_p", "1/s^2", 101.0, 0.0, 1e9, "nominal servo position gain K_p (Table 1)"},
+    {"k_v", "1/s", 0.644, 0.0, 1e6, "nominal servo velocity gain K_v (Table 1)"},
+    {"m_hat", "-", 1.0, 1e-6, 1e6, "estimated mass (identified model, Section 5.1.2)"},
+    {"b_hat", "1/s", 195.2, 0.0, 1e6, "estimated damping"},
+    {"k_hat", "1/s^2", 30515.0, 0.0, 1e9, "estimated stiffness"},
+    {"a_hat", "um/(V s^2)", 32064.0, 1.0, 1e9, "estimated electromechanical ratio"},
+    {"lambda2", "1/s", 300.0, 0.0, 1e6, "sliding surface sigma2 = e_p' + lambda2 e_p (Table 1)"},
+    {"k_c", "1/s", 0.1, 0.0, 1e9, "linear reaching gain K_c (Table 1)"},
+    {"k_s", "um/s^2", 0.01, 0.0, 1e9, "switching gain K_s, initial value when adaptive (Table 1)"},
+    {"epsilon", "um/s", 1.0, 1e-9, 1e6, "boundary layer width: sat(sigma2/epsilon); no adaptation inside"},
+    {"k_s_rate", "um/s^2/um", 0.0, 0.0, 1e9, "adaptation rate of K_s outside the boundary layer (0: fixed)"},
+    {"v_bandwidth_hz", "Hz", 1000.0, 1.0, 2500.0, "velocity estimate s/(s/(2 pi f)+1)^2 x"},
+}};
+constexpr std::array<std::string_view, Asmc::kInternalCount> kNames{"x_n", "e_p", "sigma2", "k_s_hat", "u_n",
+                                                                    "v_hat"};
+}  // namespace
+
+ParamSchema Asmc::param_schema() noexcept { return kSchema; }
+std::span<const std::string_view> Asmc::names() noexcept { return kNames; }
+
+void Asmc::on_params_changed() noexcept {
+  if (dt_ <= 0.0) return;
+  Eigen::Matrix2d A;
+  A << 0.0, 1.0, -p(kKp), -p(kKv);
+  phi_r_ = expm2(A, dt_);
+  vel_.configure(tau_from_hz(p(kVBandwidth)), dt_);
+}
+
+void Asmc::reset(double dt, double) {
+  dt_ = dt;
+  on_params_changed();
+  first_ = true;
+  k_s_hat_ = p(kKs);
+  er_.setZero();
+  internals_.fill(0.0);
+}
+
+double Asmc::step(const Measurement& y, const Setpoint& r) noexcept {
+  const Eigen::Matrix<double, 1, 1> yv(y.x);
+  if (first_) {
+    vel_.reset(yv);
+    er_ << r.xd - y.x, r.xd_dot;  // x_n starts where the stage rests
+    first_ = false;
+  } else {
+    vel_.step_foh(yv);
+    er_ = phi_r_ * er_;  // e_r'' + k_v e_r' + k_p e_r = 0, exact
+  }
+  const double x_n = r.xd - er_[0], xn_dot = r.xd_dot - er_[1];
+  const double xn_ddot = r.xd_ddot + p(kKv) * er_[1] + p(kKp) * er_[0];
+  const double u_n = p(kMN) * xn_ddot + p(kBN) * xn_dot + p(kKN) * x_n;
+
+  const double v = vel_.derivative()[0];
+  const double e_p = y.x - x_n, ep_dot = v - xn_dot;
+  const double sigma2 = ep_dot + p(kLambda2) * e_p;
+  const double s = sigma2 / p(kEpsilon);
+  const double sat = s > 1.0 ? 1.0 : (s < -1.0 ? -1.0 : s);
+  const double bracket = p(kMHat) * xn_ddot - p(kMHat) * p(kLambda2) * ep_dot + p(kBHat) * v + p(kKHat) * y.x -
+                         e_p - p(kKc) * sigma2 - k_s_hat_ * sat;
+  const double u = bracket / p(kAHat);  // eq. (47)
+  if (std::abs(sigma2) > p(kEpsilon)) k_s_hat_ += dt_ * p(kKsRate) * std::abs(sigma2);
+
+  internals_ = {x_n, e_p, sigma2, k_s_hat_, u_n, v};
+  return std::isfinite(k_s_hat_) && std::isfinite(er_[0]) ? u : NAN;
+}
+
+}  // namespace pealab

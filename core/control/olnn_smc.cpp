@@ -1,0 +1,83 @@
+#include "control/olnn_smc.hpp"
+
+namespace pealab {
+
+namespace {
+// Table 1 prints 8 symbols and 9 values for OLNN-SMC; lambda (eq. (28)) is the missing symbol.
+// Reading the values in the order of this schema (lambda after rho) gives k_sigma = k_alpha = 0.5
+// as Section 5.1.3 states and gamma = 1/(2 pi 100) as it states; lambda = 0.5, alpha = 0.1,
+// delta = 0.05 um follow.
+constexpr std::array<ParamSpec, OlnnSmc::kParamCount> kSchema{{
+    {"gamma", "s", 1.0 / (2.0 * 3.14159265358979323846 * 100.0), 1e-5, 1.0,
+     "filter time constant of Q = 1/(gamma s + 1), eqs. (8)-(9) (Table 1: 1/(2 pi 100))"},
+    {"mu", "1/s", 0.5, 0.0, 1e4, "regressor filter bandwidth of M, N, eqs. (10)-(11) (Table 1)"},
+    {"nu", "-", 0.1, 1e-9, 1e6, "normalisation nu + Psi^T Psi, eqs. (10)-(11) (Table 1)"},
+    {"rho", "1/s", 5000.0, 0.0, 1e6, "learning rate of eq. (17) (Table 1); stable for rho dt < 2"},
+    {"lambda", "1/s", 0.5, 0.0, 1e6, "sliding surface sigma = lambda e + e', eq. (28) (Table 1's 9th value)"},
+    {"k_sigma", "V s/um", 0.5, 0.0, 1e3, "linear gain on sigma, eq. (44) (Table 1)"},
+    {"k_alpha", "-", 0.5, 0.0, 1.0, "adaptive law shape |sigma| + k_alpha sigma, eq. (43) (Table 1)"},
+    {"alpha", "V/um", 0.1, 0.0, 1e6, "adaptation gain of k_s_hat, eq. (43) (Table 1)"},
+    {"delta", "um", 0.05, 0.0, 1e3, "dead-zone: no adaptation while |e| <= delta, eq. (43) (Table 1)"},
+    {"c_hat0", "V s^2/um", 0.0, -1.0, 1.0, "initial c_hat (estimate of m/a; 0: no model knowledge)"},
+    {"k_s0", "V", 0.0, 0.0, 1e3, "initial switching gain k_s_hat"},
+    {"v_bandwidth_hz", "Hz", 1000.0, 1.0, 2500.0, "velocity estimate s/(s/(2 pi f)+1)^2 x for e'"},
+    {"u_min", "V", 0.0, -1000.0, 1000.0, "actuator range low end (the network learns the saturated input)"},
+    {"u_max", "V", 10.0, -1000.0, 1000.0, "actuator range high end"},
+}};
+constexpr std::array<std::string_view, OlnnSmc::kInternalCount> kNames{
+    "u_nn",    "u_smc",   "k_s_hat", "c_hat",   "w_hat_1", "w_hat_2", "w_hat_3", "w_hat_4",
+    "w_hat_5", "w_hat_6", "w_hat_7", "w_hat_8", "sigma",   "u_hat",   "u_f"};
+}  // namespace
+
+ParamSchema OlnnSmc::param_schema() noexcept { return kSchema; }
+std::span<const std::string_view> OlnnSmc::names() noexcept { return kNames; }
+
+void OlnnSmc::on_params_changed() noexcept {
+  if (dt_ <= 0.0) return;
+  nn_.configure(p(kGamma), p(kMu), p(kNu), p(kRho), dt_);
+  vel_.configure(tau_from_hz(p(kVBandwidth)), dt_);
+}
+
+void OlnnSmc::reset(double dt, double u_hold) {
+  dt_ = dt;
+  on_params_changed();
+  u_prev_ = u_hold;
+  k_s_hat_ = p(kKs0);
+  first_ = true;
+  internals_.fill(0.0);
+}
+
+double OlnnSmc::step(const Measurement& y, const Setpoint& r) noexcept {
+  const Eigen::Matrix<double, 1, 1> yv(y.x);
+  if (first_) {
+    nn_.reset(y.x, u_prev_, p(kCHat0));
+    vel_.reset(yv);
+    first_ = false;
+  } else {
+    nn_.step(y.x, u_prev_);
+    vel_.step_foh(yv);
+  }
+  const double e = y.x - r.xd;                        // eq. (27)
+  const double e_dot = vel_.derivative()[0] - r.xd_dot;
+  const double sigma = p(kLambda) * e + e_dot;         // eq. (28)
+  const double sgn = sigma > 0.0 ? 1.0 : (sigma < 0.0 ? -1.0 : 0.0);
+  const double c_hat = nn_.c_hat();
+  const double u_nn = nn_.u_nn();
+  const double u_smc = c_hat * (-p(kLambda) * e_dot + r.xd_ddot) - k_s_hat_ * sgn - p(kKSigma) * sigma;
+  const double u = u_nn + u_smc;                       // eq. (44)
+  // eq. (43): adapt outside the dead-zone; k_s_hat is used from the next sample on.
+  if (std::abs(e) > p(kDelta)) k_s_hat_ += dt_ * p(kAlpha) * (std::abs(sigma) + p(kKAlpha) * sigma);
+
+  u_prev_ = clamp_keep_nan(u, p(kUMin), p(kUMax));
+  internals_[kUNn] = u_nn;
+  internals_[kUSmc] = u_smc;
+  internals_[kKsHat] = k_s_hat_;
+  internals_[kCHat] = c_hat;
+  for (int i = 0; i < OnlineNeuralNetwork::kNeurons; ++i) internals_[kWHat1 + i] = nn_.w_hat(i);
+  internals_[kSigma] = sigma;
+  internals_[kUHat] = nn_.u_hat();
+  internals_[kUF] = nn_.u_f();
+  return nn_.finite() && std::isfinite(k_s_hat_) ? u : NAN;
+}
+
+}  // namespace pealab

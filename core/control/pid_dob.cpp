@@ -1,0 +1,76 @@
+#include "control/pid_dob.hpp"
+
+namespace pealab {
+
+namespace {
+constexpr std::array<ParamSpec, PidDob::kParamCount> kSchema{{
+    {"kp", "V/um", 0.644, 0.0, 1e4, "proportional gain (Table 1; 'pidtune' on the identified model)"},
+    {"ki", "V/(um s)", 101.0, 0.0, 1e8, "integral gain (Table 1)"},
+    {"kd", "V s/um", 0.0, 0.0, 10.0, "derivative gain (Table 1: 0)"},
+    {"q_bandwidth_hz", "Hz", 100.0, 0.1, 2000.0,
+     "DOB Q-filter corner, Q = 1/(s/(2 pi f) + 1)^2 (Table 1: gamma_1 = 1/(2 pi 100))"},
+    {"m_hat", "-", 1.0, 1e-6, 1e6, "nominal model Gn: mass (identified model, Section 5.1.2)"},
+    {"b_hat", "1/s", 195.2, 0.0, 1e6, "nominal model Gn: damping"},
+    {"k_hat", "1/s^2", 30515.0, 0.0, 1e9, "nominal model Gn: stiffness"},
+    {"a_hat", "um/(V s^2)", 32064.0, 1.0, 1e9, "nominal model Gn: electromechanical ratio"},
+    {"v_bandwidth_hz", "Hz", 1000.0, 1.0, 2500.0, "velocity estimate s/(s/(2 pi f)+1)^2 x (used by kd only)"},
+    {"u_min", "V", 0.0, -1000.0, 1000.0, "actuator range low end (anti-windup, DOB input)"},
+    {"u_max", "V", 10.0, -1000.0, 1000.0, "actuator range high end (anti-windup, DOB input)"},
+}};
+constexpr std::array<std::string_view, PidDob::kInternalCount> kNames{"u_pid", "d_hat", "e_int", "v_hat"};
+}  // namespace
+
+ParamSchema PidDob::param_schema() noexcept { return kSchema; }
+std::span<const std::string_view> PidDob::names() noexcept { return kNames; }
+
+void PidDob::on_params_changed() noexcept {
+  if (dt_ <= 0.0) return;
+  q_y_.configure(tau_from_hz(p(kQBandwidth)), dt_);
+  q_u_.configure(tau_from_hz(p(kQBandwidth)), dt_);
+  vel_.configure(tau_from_hz(p(kVBandwidth)), dt_);
+}
+
+void PidDob::reset(double dt, double u_hold) {
+  dt_ = dt;
+  on_params_changed();
+  u_prev_ = u_hold;
+  integral_ = 0.0;
+  first_ = true;
+  internals_.fill(0.0);
+}
+
+double PidDob::step(const Measurement& y, const Setpoint& r) noexcept {
+  const Eigen::Matrix<double, 1, 1> yv(y.x), uv(u_prev_);
+  if (first_) {  // filters start at rest on the first sample: no start-up kick in d_hat
+    q_y_.reset(yv);
+    q_u_.reset(uv);
+    vel_.reset(yv);
+  } else {
+    q_y_.step_foh(yv);
+    q_u_.step_zoh(uv);
+    vel_.step_foh(yv);
+  }
+  // d_hat = Q Gn^-1 y - Q u (eq. (45)): the input-referred disturbance within Q's bandwidth.
+  const double yf = q_y_.value()[0], yf1 = q_y_.derivative()[0], yf2 = q_y_.second_derivative()[0];
+  const double d_hat = (p(kMHat) * yf2 + p(kBHat) * yf1 + p(kKHat) * yf) / p(kAHat) - q_u_.value()[0];
+
+  const double e = r.xd - y.x;
+  const double e_dot = r.xd_dot - vel_.derivative()[0];
+  const double u_pd = p(kKp) * e + p(kKd) * e_dot;
+  if (first_) {  // bumpless start: the integrator starts at what holds the stage where it rests
+    integral_ = u_prev_ + d_hat - u_pd;
+    first_ = false;
+  }
+  // Integrate (Euler) unless the command already saturates in the direction e pushes it.
+  const double u_try = u_pd + integral_ + p(kKi) * e * dt_ - d_hat;
+  const bool push_hi = u_try > p(kUMax) && e > 0.0, push_lo = u_try < p(kUMin) && e < 0.0;
+  if (!push_hi && !push_lo) integral_ += p(kKi) * e * dt_;
+  const double u_pid = u_pd + integral_;
+  const double u = u_pid - d_hat;  // eq. (46)
+
+  u_prev_ = clamp_keep_nan(u, p(kUMin), p(kUMax));  // what the DAC will apply
+  internals_ = {u_pid, d_hat, integral_, vel_.derivative()[0]};
+  return std::isfinite(integral_) ? u : NAN;
+}
+
+}  // namespace pealab

@@ -1,0 +1,43 @@
+#pragma once
+#include "control/controller.hpp"
+#include "control/filters.hpp"
+
+namespace pealab {
+
+/// PID with a disturbance observer (paper Section 5.1.1, eqs. (45)-(46)).
+///   e = xd - x   (eq. (46) with e = x - xd as printed would be positive feedback)
+///   u = kp e + ki int e dt + kd e' - d_hat
+///   d_hat = Q Gn^-1 y - Q u_sat,  Gn = a_hat/(m_hat s^2 + b_hat s + k_hat),  Q = 1/(tau_q s + 1)^2
+/// Q has relative degree 2 so that Q Gn^-1 is proper (Gn has relative degree 2); tau_q =
+/// 1/(2 pi q_bandwidth_hz) is Table 1's gamma_1. Q Gn^-1 y = (m y_f'' + b y_f' + k y_f)/a with
+/// y_f = Q y (FOH, exact); Q u_sat is exact ZOH of the held command. The integrator is clamped
+/// (no integration while saturated in the direction of e) and d_hat sees the saturated command,
+/// so neither winds up when the DAC saturates. e' uses the filtered derivative s/(tau_v s+1)^2 y.
+class PidDob final : public Controller {
+ public:
+  enum Param : std::size_t {
+    kKp, kKi, kKd, kQBandwidth, kMHat, kBHat, kKHat, kAHat, kVBandwidth, kUMin, kUMax, kParamCount
+  };
+  enum Internal : std::size_t { kUPid, kDHat, kEInt, kVHat, kInternalCount };
+  static ParamSchema param_schema() noexcept;
+  static std::span<const std::string_view> names() noexcept;
+
+  explicit PidDob(std::span<const double> params) : Controller(params) {}
+  std::string_view type() const noexcept override { return "pid_dob"; }
+  ParamSchema schema() const noexcept override { return param_schema(); }
+  std::span<const std::string_view> internal_names() const noexcept override { return names(); }
+  void reset(double dt, double u_hold) override;
+  double step(const Measurement& y, const Setpoint& r) noexcept override;
+  std::span<const double> internals() const noexcept override { return internals_; }
+
+ protected:
+  void on_params_changed() noexcept override;
+
+ private:
+  double dt_ = 0.0, u_prev_ = 0.0, integral_ = 0.0;
+  bool first_ = true;
+  LowPass2<1> q_y_, q_u_, vel_;
+  std::array<double, kInternalCount> internals_{};
+};
+
+}  // namespace pealab
