@@ -12,8 +12,18 @@ deps:
 configure: deps
 	cmake -S . -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release
 
-build: configure
+build: configure web
 	cmake --build $(BUILD_DIR) -j $(JOBS)
+
+# npm packages of the dashboard (uPlot) and of the browser tests (playwright-core), pinned by their
+# lock files; npm ci runs again only when a lock file is newer than the installed tree.
+web: deps web/node_modules/.package-lock.json tests/e2e/node_modules/.package-lock.json
+
+web/node_modules/.package-lock.json: web/package.json web/package-lock.json
+	cd web && npm ci --no-audit --no-fund --loglevel=error
+
+tests/e2e/node_modules/.package-lock.json: tests/e2e/package.json tests/e2e/package-lock.json
+	cd tests/e2e && npm ci --no-audit --no-fund --loglevel=error
 
 serve: build
 	mkdir -p data

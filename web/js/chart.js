@@ -5,6 +5,32 @@ import uPlot from '../vendor/uPlot.esm.js';
 
 export { uPlot };
 
+/** Tick labels that stay readable from picometres to kilovolts (uPlot's default shows 3e-5 as 0). */
+export function tickValues(u, splits, axisIdx, space, incr) {
+  const finite = splits.filter((v) => v != null && Number.isFinite(v));
+  const maxAbs = Math.max(0, ...finite.map(Math.abs));
+  if (maxAbs !== 0 && (maxAbs < 1e-3 || maxAbs >= 1e6)) {
+    const digits = incr && maxAbs / incr > 50 ? 2 : 1;
+    return splits.map((v) => (v == null ? '' : v === 0 ? '0' : v.toExponential(digits)));
+  }
+  let dec = 0;
+  if (incr && Number.isFinite(incr)) {
+    const s = Number(incr.toPrecision(4)).toString();
+    if (s.includes('e-')) { const [m, e] = s.split('e-'); dec = Number(e) + ((m.split('.')[1] || '').length); } else dec = (s.split('.')[1] || '').length;
+  }
+  return splits.map((v) => (v == null ? '' : Number(v.toFixed(Math.min(dec, 12))).toLocaleString('en-US', { maximumFractionDigits: Math.min(dec, 12), useGrouping: false })));
+}
+
+/** Log axes: label decades only (1e-4 … 1e3) and 1, 10, 100 plainly. */
+function logTickValues(u, splits) {
+  return splits.map((v) => {
+    if (v == null || v <= 0) return '';
+    const l = Math.log10(v);
+    if (Math.abs(l - Math.round(l)) > 1e-6) return '';
+    return v >= 0.01 && v < 1e5 ? String(Number(v.toPrecision(3))) : `1e${Math.round(l)}`;
+  });
+}
+
 const AXIS = { stroke: '#3b4654', grid: { stroke: '#e3e7ec', width: 1 }, ticks: { stroke: '#c9d0d8', width: 1 }, font: '11px system-ui, sans-serif', labelFont: '600 11px system-ui, sans-serif' };
 
 /** Vertical dashed lines at event times, labelled on charts that ask for labels. */
@@ -82,12 +108,15 @@ export function timeChart(el, opts) {
   const { series, height = 200, syncKey, onZoom, onReset, markers, gaps, labelMarkers = false, xLabel = 't (s)' } = opts;
   const scales = { x: { time: false } };
   const axes = [
-    { ...AXIS, label: xLabel, size: 36, labelSize: 14 },
-    { ...AXIS, label: opts.y.label, size: 64, labelSize: 16, scale: opts.y.scale || 'y' },
+    { ...AXIS, label: xLabel, size: 36, labelSize: 14, values: opts.logX ? logTickValues : tickValues },
+    { ...AXIS, label: opts.y.label, size: 70, labelSize: 16, scale: opts.y.scale || 'y', values: opts.logY ? logTickValues : tickValues },
   ];
   if (opts.y2) {
     scales[opts.y2.scale] = { auto: true };
-    axes.push({ ...AXIS, label: opts.y2.label, scale: opts.y2.scale, side: 1, size: 64, labelSize: 16, grid: { show: false } });
+    axes.push({ ...AXIS, label: opts.y2.label, scale: opts.y2.scale, side: 1, size: 70, labelSize: 16, grid: { show: false }, values: tickValues });
+  } else if (opts.rightPad) {
+    // An empty right axis so stacked charts share one plot width (cursor lines line up).
+    axes.push({ scale: opts.y.scale || 'y', side: 1, size: 70, labelSize: 16, label: '', grid: { show: false }, ticks: { show: false }, values: (u, sp) => sp.map(() => '') });
   }
   if (opts.yRange) scales[opts.y.scale || 'y'] = { range: opts.yRange };
   if (opts.logX) scales.x = { time: false, distr: 3 };
@@ -150,8 +179,8 @@ export function xyChart(el, opts) {
     height,
     scales: { x: { time: false, auto: true }, y: { auto: true } },
     axes: [
-      { ...AXIS, label: opts.xLabel, size: 36, labelSize: 14 },
-      { ...AXIS, label: opts.yLabel, size: 56, labelSize: 16 },
+      { ...AXIS, label: opts.xLabel, size: 36, labelSize: 14, values: tickValues },
+      { ...AXIS, label: opts.yLabel, size: 56, labelSize: 16, values: tickValues },
     ],
     legend: { live: false },
     cursor: { drag: { x: true, y: true, uni: 20, setScale: true }, points: { show: false } },

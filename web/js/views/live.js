@@ -41,7 +41,7 @@ export async function mount(root, route) {
     pauseBtn, windowSel, resetBtn,
     h('span.muted.small.hide-narrow', 'drag on a chart to zoom · double-click to reset'),
     h('span', { style: { flex: 1 } }),
-    h('span.stat', 'frames ', stats.frames), h('span.stat', stats.rate, ' /s'), h('span.stat', 'samples ', stats.samples),
+    h('span.stat', 'frames ', stats.frames), h('span.stat', stats.rate, ' frames/s'), h('span.stat', 'samples ', stats.samples),
     droppedStat, h('span.stat.hide-narrow', 'render ', stats.render));
   const chartsBox = h('div', { id: 'live-charts' });
   const side = h('div');
@@ -293,6 +293,7 @@ export async function mount(root, route) {
     }
     const u = timeChart(el, {
       height: g.height,
+      rightPad: state.channels.includes('k_s_hat') && state.channels.includes('c_hat'),
       y: g.y,
       y2: g.y2,
       syncKey: `live-${id}`,

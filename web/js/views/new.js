@@ -211,7 +211,17 @@ export async function mount(root, route) {
   }
 
   function generalSection() {
-    return h('section.panel', h('h2', 'Run'),
+    // The metrics window follows the duration while it ends where the run ends.
+    let lastDuration = exp.duration;
+    const follow = (ev) => {
+      const t = ev.target;
+      if (!t.matches || !t.matches('[data-path="duration"]')) return;
+      const to = form.querySelector('[data-path="metrics.to"]');
+      const d = Number(t.value);
+      if (to && Number(to.value) === Number(lastDuration) && Number.isFinite(d) && t.value.trim() !== '') { to.value = String(d); validateInput(to); }
+      if (Number.isFinite(d) && t.value.trim() !== '') lastDuration = d;
+    };
+    return h('section.panel', { on: { input: follow } }, h('h2', 'Run'),
       h('div.form-grid',
         textField('name', 'Name', exp.name, 'Shown in the runs table.'),
         textField('scenario', 'Scenario tag', exp.scenario, 'e.g. sine_1hz; groups runs in Table 2.'),

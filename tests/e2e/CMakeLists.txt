@@ -1,0 +1,33 @@
+# Browser tests of the dashboard: node's test runner + playwright-core driving Debian's
+# /usr/bin/chromium (no browser download) against a real `pealab serve` on a free loopback port
+# with a temporary database. Screenshots land in ${CMAKE_BINARY_DIR}/e2e-screenshots.
+find_program(NODE_EXECUTABLE node)
+find_program(NPM_EXECUTABLE npm)
+if(NOT NODE_EXECUTABLE)
+  message(WARNING "node not found: the browser tests (tests/e2e) are not registered; run `make deps`")
+  return()
+endif()
+
+set(E2E_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+# playwright-core, pinned by package-lock.json (the Makefile's `web` target runs the same npm ci).
+add_custom_command(
+  OUTPUT ${E2E_DIR}/node_modules/.package-lock.json
+  COMMAND ${NPM_EXECUTABLE} ci --no-audit --no-fund --loglevel=error
+  WORKING_DIRECTORY ${E2E_DIR}
+  DEPENDS ${E2E_DIR}/package.json ${E2E_DIR}/package-lock.json
+  COMMENT "e2e: npm ci (playwright-core)"
+  VERBATIM)
+add_custom_target(e2e_node_modules ALL DEPENDS ${E2E_DIR}/node_modules/.package-lock.json)
+
+add_test(NAME web_series COMMAND ${NODE_EXECUTABLE} --test ${E2E_DIR}/series.test.mjs)
+set_tests_properties(web_series PROPERTIES TIMEOUT 30)
+
+add_test(NAME e2e_dashboard
+  COMMAND ${CMAKE_COMMAND} -E env
+    PEALAB_BIN=$<TARGET_FILE:pealab>
+    PEALAB_WEB_ROOT=${PROJECT_SOURCE_DIR}/web
+    PEALAB_E2E_OUT=${CMAKE_BINARY_DIR}/e2e-screenshots
+    ${NODE_EXECUTABLE} --test --test-reporter=spec ${E2E_DIR}/dashboard.test.mjs
+  WORKING_DIRECTORY ${E2E_DIR})
+# PROCESSORS 2: ctest -j 2 runs it alone, so the realtime run and the timings are not starved.
+set_tests_properties(e2e_dashboard PROPERTIES TIMEOUT 180 PROCESSORS 2)

@@ -1,0 +1,285 @@
+// Browser tests of the dashboard against a real `pealab serve` (see harness.mjs). Run by ctest:
+//   PEALAB_BIN=build/pealab PEALAB_E2E_OUT=build/e2e-screenshots node --test tests/e2e/
+// Screenshots of every view go to PEALAB_E2E_OUT; the compare view's load time is printed.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { startServer, launchBrowser, api, repoRoot } from './harness.mjs';
+
+const OUT = path.resolve(process.env.PEALAB_E2E_OUT || path.join(repoRoot, 'build', 'e2e-screenshots'));
+fs.mkdirSync(OUT, { recursive: true });
+
+let server, browser, page, A;
+const problems = []; // console errors and page errors that no test expected
+let expected = []; // regexes of console errors the current test provokes on purpose (e.g. a 400)
+
+function log(...args) { console.log('   ', ...args); }
+
+async function shot(name, opts = {}) {
+  const file = path.join(OUT, `${name}.png`);
+  await page.screenshot({ path: file, fullPage: opts.fullPage !== false });
+  if (opts.docs && process.env.PEALAB_E2E_DOCS) fs.copyFileSync(file, path.join(process.env.PEALAB_E2E_DOCS, `${name}.png`));
+  return file;
+}
+
+async function go(hash, ready) {
+  await page.goto(`${server.url}/${hash}`);
+  if (ready) await page.waitForSelector(`main[data-ready="${ready}"]`, { timeout: 20000 });
+}
+
+function watch(p) {
+  p.on('console', (m) => {
+    if (m.type() !== 'error') return;
+    const text = m.text();
+    if (expected.some((re) => re.test(text))) return;
+    problems.push(`console: ${text}`);
+  });
+  p.on('pageerror', (e) => problems.push(`pageerror: ${e.message}`));
+}
+
+const SINE_1HZ = (controller, extra = {}) => ({
+  name: `e2e ${controller} 1 Hz`, scenario: 'sine_1hz', duration: 10, settle: 1, dt: 0.0002,
+  reference: { type: 'sine', amplitude: 2, frequency: 1, offset: 5 },
+  controller: { type: controller, params: {} }, metrics: { from: 9, to: 10 }, ...extra,
+});
+
+before(async () => {
+  server = await startServer({ outDir: OUT });
+  A = api(server.url);
+  browser = await launchBrowser();
+  page = await browser.ctx.newPage();
+  page.setDefaultTimeout(15000);
+  watch(page);
+  log(`server ${server.url}, screenshots in ${OUT}`);
+});
+
+after(async () => {
+  if (browser) await browser.close();
+  if (server) await server.stop();
+});
+
+test('new experiment: a bad value is flagged before sending; a server field error shows next to its field', async () => {
+  await go('#/new', 'new');
+  const controllers = await A.get('/api/controllers');
+  const ctl = controllers.find((c) => c.type === 'pid_dob') || controllers.find((c) => (c.params || []).length);
+  await page.selectOption('#f-controller-type', ctl.type);
+  const p = ctl.params.find((x) => Number.isFinite(x.max) && x.max < 1e300) || ctl.params[0];
+  const path1 = `controller.params.${p.name}`;
+  const input = page.locator(`[data-path="${path1}"]`);
+  let posted = 0;
+  const onReq = (r) => { if (r.method() === 'POST' && r.url().endsWith('/api/runs')) posted += 1; };
+  page.on('request', onReq);
+  await input.fill(String(p.max * 10 + 1));
+  await page.click('#start-run');
+  const clientErr = page.locator(`[data-field="${path1}"] .error`);
+  await clientErr.waitFor({ state: 'visible' });
+  assert.match(await clientErr.textContent(), /out of range/);
+  assert.equal(await input.getAttribute('aria-invalid'), 'true');
+  assert.equal(posted, 0, 'an invalid form must not be sent');
+  await shot('new-client-error', { fullPage: false });
+
+  // Valid for the form, refused by the server: samples x channels beyond the server's limit.
+  await input.fill(String(p.default));
+  await page.fill('[data-path="duration"]', '90000'); // the metrics window follows the duration
+  expected = [/status of 400/];
+  const resP = page.waitForResponse((r) => r.url().endsWith('/api/runs') && r.request().method() === 'POST');
+  await page.click('#start-run');
+  const res = await resP;
+  assert.equal(res.status(), 400);
+  const body = await res.json();
+  assert.ok(body.field, `the server names the field: ${JSON.stringify(body)}`);
+  const serverErr = page.locator(`[data-field="${body.field}"] .error`);
+  await serverErr.waitFor({ state: 'visible' });
+  assert.equal((await serverErr.textContent()).trim(), body.error);
+  log(`server field error: ${body.field}: ${body.error}`);
+  await page.locator(`[data-field="${body.field}"]`).scrollIntoViewIfNeeded();
+  await shot('new-server-error', { fullPage: false });
+  page.off('request', onReq);
+  await page.waitForTimeout(100);
+  expected = [];
+});
+
+let liveId = null;
+test('start a preset run (realtime) and see the live chart receive points', async () => {
+  await go('#/new', 'new');
+  const presets = await A.get('/api/presets');
+  const preset = presets.find((x) => x.id === 'sine_1hz') || presets[0];
+  await page.click(`button.preset[data-preset="${preset.id}"]`);
+  await page.selectOption('#f-controller-type', 'pid_dob');
+  await page.check('input[name="pace"][value="realtime"]');
+  await page.click('#start-run');
+  await page.waitForURL(/#\/live\/\d+/);
+  liveId = Number(/#\/live\/(\d+)/.exec(page.url())[1]);
+  await page.waitForFunction(() => Number(document.querySelector('#live-charts')?.dataset.points || 0) > 2000, null, { timeout: 15000 });
+  const pts = await page.locator('#live-charts').getAttribute('data-points');
+  log(`run ${liveId}: ${pts} samples in the browser`);
+  // The uPlot canvases are drawn (a non-blank pixel count is a cheap proof).
+  const painted = await page.evaluate(() => {
+    const c = document.querySelector('[data-chart="pos"] canvas');
+    const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4) if (d[i + 3] > 0 && (d[i] < 200 || d[i + 2] < 200)) n++;
+    return n;
+  });
+  assert.ok(painted > 500, `the position chart has lines (${painted} dark pixels)`);
+});
+
+test('tune a gain during the realtime run: marker on the chart and the event stored', async () => {
+  assert.ok(liveId, 'needs the realtime run of the previous test');
+  await page.waitForSelector('#tune:not(.hidden) input.num-input:not([disabled])', { timeout: 10000 });
+  const ctl = (await A.get('/api/controllers')).find((c) => c.type === 'pid_dob');
+  const p = ctl.params.find((x) => x.name === 'kp') || ctl.params[0];
+  const cur = Number(await page.locator(`#tune input.num-input[data-param="${p.name}"]`).inputValue());
+  const next = Math.min(p.max, Math.max(p.min, Number((cur * 1.25 || 0.1).toPrecision(4))));
+  const field = page.locator(`#tune input.num-input[data-param="${p.name}"]`);
+  await field.fill(String(next));
+  await field.press('Enter');
+  await page.waitForSelector('#events tr[data-kind="param"]', { timeout: 5000 });
+  await page.waitForFunction(() => Number(document.querySelector('#live-charts').dataset.markers) >= 1);
+  await page.waitForTimeout(300);
+  await shot('live', { fullPage: true });
+  const detail = await A.get(`/api/runs/${liveId}`);
+  const ev = (detail.events || []).find((e) => e.kind === 'param' && e.payload && e.payload.name === p.name);
+  assert.ok(ev, `GET /api/runs/${liveId} lists the param event: ${JSON.stringify(detail.events)}`);
+  assert.equal(Number(ev.payload.value), next);
+  assert.ok(Number.isFinite(ev.t), 'the event carries the run time');
+  log(`${p.name}: ${cur} -> ${next} at t = ${ev.t} s`);
+  await page.waitForSelector('main[data-final]', { timeout: 20000 });
+  await shot('live-final', { fullPage: true });
+});
+
+let fastIds = [];
+test('runs table: sorted, filtered, and the selection goes to compare', async () => {
+  const ctls = ['open_loop', 'pid_dob', 'olnn_smc'];
+  const created = await Promise.all(ctls.map((c) => A.post('/api/runs', { ...SINE_1HZ(c), pace: 'fast' })));
+  fastIds = created.map((c) => c.id);
+  const done = await Promise.all(fastIds.map((id) => A.waitFinished(id)));
+  for (const d of done) assert.equal(d.status, 'completed', `run ${d.id}: ${d.status} ${d.error || ''}`);
+  await go('#/runs', 'runs');
+  await page.waitForSelector(`#runs-table tr[data-id="${fastIds[2]}"]`);
+  const n = await page.locator('#runs-table tbody tr[data-id]').count();
+  assert.ok(n >= 4, `at least the 4 runs of these tests (${n})`);
+  // Sort by e_rms, smallest first.
+  await page.click('#runs-table button.sort[data-sort="e_rms"]');
+  await page.waitForFunction(() => document.querySelector('#runs-table th[aria-sort="ascending"] button[data-sort="e_rms"]'));
+  await page.waitForTimeout(200);
+  const vals = await page.$$eval('#runs-table tbody tr[data-id] td[data-metric="e_rms"]', (tds) => tds.map((t) => Number(t.textContent)).filter(Number.isFinite));
+  assert.deepEqual(vals, [...vals].sort((a, b) => a - b), `ascending e_rms: ${vals}`);
+  // Filter by controller.
+  await page.selectOption('select[aria-label="Controller"]', 'olnn_smc');
+  await page.waitForFunction(() => [...document.querySelectorAll('#runs-table tbody tr[data-id] td:nth-child(4)')].every((td) => td.textContent === 'OLNN-SMC'));
+  await page.selectOption('select[aria-label="Controller"]', '');
+  await page.waitForFunction((id) => document.querySelector(`#runs-table tr[data-id="${id}"]`), fastIds[0]);
+  await shot('runs', { fullPage: false });
+});
+
+test('download a trace as CSV from the runs table', async () => {
+  const id = fastIds[1];
+  const [dl] = await Promise.all([
+    page.waitForEvent('download'),
+    page.click(`#runs-table tr[data-id="${id}"] button[data-action="csv"]`),
+  ]);
+  const file = path.join(OUT, `run-${id}.csv`);
+  await dl.saveAs(file);
+  const text = fs.readFileSync(file, 'utf8');
+  const lines = text.trim().split(/\r?\n/);
+  const header = lines[0].split(',').map((s) => s.trim().replace(/"/g, ''));
+  assert.ok(header.includes('t') && header.includes('x') && header.includes('xd'), `CSV header: ${lines[0]}`);
+  assert.ok(lines.length > 50000, `the full 11 s at 5 kHz (${lines.length - 1} rows)`);
+  log(`CSV of run ${id}: ${lines.length - 1} rows, columns ${header.join(' ')}`);
+});
+
+test('compare two runs and read their metrics from the table', async () => {
+  const [a, b] = [fastIds[1], fastIds[2]];
+  await go('#/runs', 'runs');
+  await page.check(`#runs-table tr[data-id="${a}"] input[type="checkbox"]`);
+  await page.check(`#runs-table tr[data-id="${b}"] input[type="checkbox"]`);
+  await page.click('#compare-selected');
+  await page.waitForSelector('main[data-ready="compare"]', { timeout: 20000 });
+  for (const id of [a, b]) {
+    const d = await A.get(`/api/runs/${id}`);
+    for (const m of ['e_rl', 'e_rms', 'e_max']) {
+      const cell = page.locator(`#metrics-table td[data-run="${id}"][data-metric="${m}"]`);
+      const shown = (await cell.evaluate((td) => td.firstChild.textContent)).trim();
+      assert.equal(Number(shown), Number(d.metrics[m].toFixed(4)), `run ${id} ${m}: table ${shown}, server ${d.metrics[m]}`);
+    }
+    log(`run ${id} (${d.controller}): e_RL ${d.metrics.e_rl.toFixed(4)} %, e_rms ${d.metrics.e_rms.toFixed(4)} um`);
+  }
+  // Zooming re-fetches that window from the server.
+  const box = await page.locator('#view .chart').first().locator('.u-over').boundingBox();
+  const req = page.waitForRequest((r) => r.url().includes('/api/compare') && r.url().includes('from='));
+  await page.mouse.move(box.x + box.width * 0.55, box.y + box.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(box.x + box.width * 0.6, box.y + box.height / 2, { steps: 5 });
+  await page.mouse.up();
+  await req;
+  await page.waitForFunction(() => document.querySelector('main').dataset.traceWindow !== 'all');
+  await page.dblclick('#view .chart .u-over');
+  await page.waitForFunction(() => document.querySelector('main').dataset.traceWindow === 'all');
+  // Reset the selection of the runs table for later tests.
+  await page.evaluate(() => { location.hash = '#/runs'; });
+  await page.waitForSelector('main[data-ready="runs"]');
+  await page.click('text=Clear selection');
+});
+
+test('compare view of three 10 s runs: page load (printed, not asserted)', async () => {
+  const url = `#/compare?ids=${fastIds.join(',')}`;
+  const times = [];
+  for (let i = 0; i < 3; i++) {
+    await page.goto('about:blank');
+    const t0 = Date.now();
+    await page.goto(`${server.url}/${url}`);
+    await page.waitForSelector('main[data-ready="compare"]', { timeout: 20000 });
+    const wall = Date.now() - t0;
+    const inPage = await page.evaluate(() => performance.now());
+    times.push({ wall, inPage: Math.round(inPage), view: Number(await page.locator('main').getAttribute('data-load-ms')) });
+  }
+  for (const t of times) log(`compare view of three 10 s runs: ${t.wall} ms from navigation to ready (page clock ${t.inPage} ms; view's own fetch+render ${t.view.toFixed(0)} ms)`);
+  console.log(`# compare page load (3 x 10 s runs): first ${times[0].wall} ms, median ${[...times].map((t) => t.wall).sort((x, y) => x - y)[1]} ms`);
+  await page.waitForTimeout(200);
+  await shot('compare', { docs: true });
+});
+
+test('paper suite: one button, progress, Table 2 with the paper beside ours, claims with verdicts', async () => {
+  await go('#/suite');
+  await page.waitForSelector('#run-suite');
+  await page.selectOption('#suite-gains', 'paper');
+  const t0 = Date.now();
+  await page.click('#run-suite');
+  await page.waitForSelector('main[data-ready="suite"]', { timeout: 90000 });
+  log(`suite finished in the browser after ${Date.now() - t0} ms`);
+  const cells = await page.locator('table.table2 td[data-metric]').count();
+  assert.ok(cells >= 9, `Table 2 cells (${cells})`);
+  const paperCells = await page.locator('table.table2 td.paper').allTextContents();
+  assert.ok(paperCells.includes('0.0074'), 'the paper\'s OLNN-SMC 10 Hz e_rms is shown');
+  const claims = await page.locator('#suite-claims .claim').count();
+  assert.ok(claims >= 1, `claims listed (${claims})`);
+  await shot('suite');
+});
+
+test('narrow window and keyboard: views fit, navigation is reachable by Tab', async () => {
+  await page.setViewportSize({ width: 420, height: 800 });
+  await go('#/runs', 'runs');
+  await shot('runs-narrow', { fullPage: false });
+  await go(`#/live/${fastIds[2]}`);
+  await page.waitForSelector('main[data-final]', { timeout: 20000 });
+  const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+  assert.ok(overflow <= 1, `no horizontal scroll on the live view at 420 px (${overflow} px)`);
+  await shot('live-narrow');
+  await page.setViewportSize({ width: 1280, height: 800 });
+  await go('#/runs', 'runs');
+  await page.reload();
+  await page.waitForSelector('main[data-ready="runs"]');
+  await page.keyboard.press('Tab'); // skip link
+  await page.keyboard.press('Tab'); // brand
+  await page.keyboard.press('Tab'); // first nav link
+  assert.equal(await page.evaluate(() => document.activeElement.textContent), 'New experiment');
+  await page.keyboard.press('Enter');
+  await page.waitForSelector('main[data-ready="new"]');
+  await shot('new');
+});
+
+test('no console errors or page errors during the tests', () => {
+  assert.deepEqual(problems, []);
+});

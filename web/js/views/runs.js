@@ -1,0 +1,162 @@
+// Runs: the stored runs, sorted and filtered by the server (GET /api/runs), with open, rerun,
+// CSV download, stop and delete, and a selection of 2-6 runs to compare.
+import { get, post, del, traceUrl, download } from '../api.js';
+import { h, clear, fmt, fmtDate, statusBadge, controllerLabel, scenarioLabel, toast, debounce, ACTIVE, CONTROLLER_ORDER, SCENARIO_ORDER } from '../util.js';
+
+const PAGE = 50;
+const COLUMNS = [
+  { key: 'select', label: '', sortable: false },
+  { key: 'id', label: '#', sort: 'created_at', num: true },
+  { key: 'name', label: 'Name', sort: 'name' },
+  { key: 'controller', label: 'Controller' },
+  { key: 'scenario', label: 'Scenario' },
+  { key: 'status', label: 'Status' },
+  { key: 'e_rl', label: 'e_RL (%)', sort: 'e_rl', num: true },
+  { key: 'e_rms', label: 'e_rms (µm)', sort: 'e_rms', num: true },
+  { key: 'e_max', label: 'e_max (µm)', sort: 'e_max', num: true },
+  { key: 'created_at', label: 'Date', sort: 'created_at' },
+  { key: 'actions', label: '', sortable: false },
+];
+
+// The table state survives navigation within the page.
+const saved = { sort: '-created_at', controller: '', status: '', scenario: '', q: '', offset: 0, selected: new Set() };
+
+export async function mount(root) {
+  const st = saved;
+  let timer = null;
+  let disposed = false;
+  let lastRuns = [];
+
+  const compareBtn = h('button.btn.btn-primary', { type: 'button', id: 'compare-selected', on: { click: () => { location.hash = `#/compare?ids=${[...st.selected].join(',')}`; } } }, 'Compare');
+  const clearSel = h('button.btn', { type: 'button', on: { click: () => { st.selected.clear(); renderRows(lastRuns); updateSel(); } } }, 'Clear selection');
+  const selInfo = h('span.muted.small', { 'aria-live': 'polite' });
+  root.append(h('div.view-head', h('h1', 'Runs'), h('span.spacer'), selInfo, clearSel, compareBtn, h('a.btn', { href: '#/new' }, 'New experiment')));
+
+  const sel = (key, label, options) => h('label.field', { style: { width: '170px' } }, h('span.small', label),
+    h('select', { 'aria-label': label, on: { change: (ev) => { st[key] = ev.target.value; st.offset = 0; load(); } } },
+      h('option', { value: '' }, 'all'), options.map(([v, l]) => h('option', { value: v, selected: st[key] === v }, l))));
+  const search = h('input', { type: 'search', placeholder: 'name contains…', value: st.q, 'aria-label': 'Filter by name', on: { input: debounce((ev) => { st.q = ev.target.value; st.offset = 0; load(); }, 250) } });
+  root.append(h('div.panel.row', { style: { alignItems: 'flex-end', gap: '12px' } },
+    h('label.field', { style: { width: '240px' } }, h('span.small', 'Name'), search),
+    sel('controller', 'Controller', CONTROLLER_ORDER.map((c) => [c, controllerLabel(c)])),
+    sel('status', 'Status', ['queued', 'running', 'completed', 'diverged', 'stopped', 'failed', 'interrupted'].map((s) => [s, s])),
+    sel('scenario', 'Scenario', SCENARIO_ORDER.map((s) => [s, s]))));
+
+  const thead = h('thead');
+  const tbody = h('tbody');
+  const table = h('table#runs-table', { 'aria-label': 'Stored runs' }, thead, tbody);
+  const pager = h('div.pager');
+  root.append(h('div.table-wrap', table), pager);
+
+  function renderHead() {
+    clear(thead);
+    const desc = st.sort.startsWith('-');
+    const key = st.sort.replace(/^-/, '');
+    thead.append(h('tr', COLUMNS.map((c) => {
+      const cls = c.num ? 'th.num' : 'th';
+      if (!c.sort) return h(cls, { scope: 'col' }, c.label ? c.label : h('span.hidden', c.key));
+      const active = key === c.sort;
+      // First click: newest first for dates, smallest first for errors, A-Z for names; then flip.
+      const next = active ? (desc ? c.sort : `-${c.sort}`) : (c.sort === 'created_at' ? '-created_at' : c.sort);
+      return h(cls, { scope: 'col', 'aria-sort': active ? (desc ? 'descending' : 'ascending') : 'none' },
+        h('button.sort', { type: 'button', dataset: { sort: c.sort }, title: `Sort by ${c.label}`, on: { click: () => { st.sort = next; st.offset = 0; load(); } } },
+          c.label, h('span.arrow', { 'aria-hidden': 'true' }, active ? (desc ? '▼' : '▲') : '')));
+    })));
+  }
+
+  function renderRows(runs) {
+    clear(tbody);
+    if (!runs.length) {
+      tbody.append(h('tr', h('td.empty', { colspan: String(COLUMNS.length) }, st.q || st.controller || st.status || st.scenario ? 'No run matches these filters.' : 'No runs yet. Start one from New experiment or run the paper suite.')));
+      return;
+    }
+    for (const r of runs) {
+      const m = r.metrics || {};
+      const active = ACTIVE.has(r.status);
+      const cb = h('input', { type: 'checkbox', 'aria-label': `Select run ${r.id} for comparison`, checked: st.selected.has(r.id), on: { change: (ev) => { if (ev.target.checked) st.selected.add(r.id); else st.selected.delete(r.id); tr.classList.toggle('selected', ev.target.checked); updateSel(); } } });
+      const tr = h('tr', { dataset: { id: String(r.id), status: r.status }, class: st.selected.has(r.id) ? 'selected' : undefined },
+        h('td', cb),
+        h('td.num', r.id),
+        h('td', h('a', { href: `#/live/${r.id}` }, r.name || '(unnamed)')),
+        h('td', controllerLabel(r.controller)),
+        h('td', r.scenario ? scenarioLabel(r.scenario) : h('span.muted', '—')),
+        h('td', statusBadge(r.status), active && typeof r.progress === 'number' ? h('span.muted.small', ` ${Math.round(r.progress * 100)} %`) : null),
+        h('td.num', { dataset: { metric: 'e_rl' } }, fmt(m.e_rl, 4)),
+        h('td.num', { dataset: { metric: 'e_rms' } }, fmt(m.e_rms, 4)),
+        h('td.num', { dataset: { metric: 'e_max' } }, fmt(m.e_max, 4)),
+        h('td.small', fmtDate(r.created_at)),
+        h('td.actions',
+          active ? h('button.btn.btn-sm.btn-danger', { type: 'button', on: { click: () => stop(r) } }, 'Stop') : null,
+          h('button.btn.btn-sm', { type: 'button', title: 'Run the same config again', on: { click: () => rerun(r) } }, 'Rerun'),
+          h('button.btn.btn-sm', { type: 'button', disabled: active, title: 'Download the full trace as CSV', dataset: { action: 'csv' }, on: { click: () => download(traceUrl(r.id, { format: 'csv' }), `pealab-run-${r.id}.csv`).catch((e) => toast(e.message, 'error')) } }, 'CSV'),
+          h('button.btn.btn-sm.btn-danger', { type: 'button', disabled: active, title: active ? 'Stop the run first' : 'Delete this run and its trace', on: { click: () => remove(r) } }, 'Delete')));
+      tbody.append(tr);
+    }
+  }
+
+  function updateSel() {
+    const n = st.selected.size;
+    compareBtn.disabled = n < 2 || n > 6;
+    compareBtn.textContent = n ? `Compare ${n}` : 'Compare';
+    clearSel.disabled = n === 0;
+    selInfo.textContent = n === 0 ? 'select 2–6 runs to compare' : n > 6 ? 'at most 6 runs' : n < 2 ? 'select one more' : '';
+  }
+
+  function renderPager(total) {
+    clear(pager);
+    const from = total ? st.offset + 1 : 0;
+    const to = Math.min(total, st.offset + PAGE);
+    pager.append(
+      h('button.btn.btn-sm', { type: 'button', disabled: st.offset === 0, on: { click: () => { st.offset = Math.max(0, st.offset - PAGE); load(); } } }, '‹ Newer'),
+      h('span.small.muted', `${from}–${to} of ${total}`),
+      h('button.btn.btn-sm', { type: 'button', disabled: to >= total, on: { click: () => { st.offset += PAGE; load(); } } }, 'Older ›'));
+  }
+
+  async function load() {
+    clearTimeout(timer);
+    renderHead();
+    try {
+      const res = await get(`/api/runs?${new URLSearchParams(Object.fromEntries(Object.entries({ sort: st.sort, controller: st.controller, status: st.status, scenario: st.scenario, q: st.q, limit: PAGE, offset: st.offset }).filter(([, v]) => v !== '' && v !== undefined)))}`);
+      if (disposed) return;
+      lastRuns = res.runs || [];
+      renderRows(lastRuns);
+      renderPager(res.total ?? lastRuns.length);
+      root.dataset.ready = 'runs';
+      // Refresh while something is still queued or running.
+      if (lastRuns.some((r) => ACTIVE.has(r.status))) timer = setTimeout(load, 1500);
+    } catch (e) {
+      if (disposed) return;
+      clear(tbody);
+      tbody.append(h('tr', h('td.empty', { colspan: String(COLUMNS.length) }, `Cannot list runs: ${e.message}`)));
+    }
+  }
+
+  async function rerun(r) {
+    try {
+      const d = await get(`/api/runs/${r.id}`);
+      const res = await post('/api/runs', { ...d.config, pace: d.pace || 'fast' });
+      toast(`Rerun of #${r.id} started as #${res.id}`, 'ok');
+      if ((d.pace || 'fast') === 'realtime') location.hash = `#/live/${res.id}`;
+      else load();
+    } catch (e) { toast(`Rerun failed: ${e.message}`, 'error'); }
+  }
+
+  async function stop(r) {
+    try { await post(`/api/runs/${r.id}/stop`); toast(`Stop requested for #${r.id}`); load(); } catch (e) { toast(e.message, 'error'); }
+  }
+
+  async function remove(r) {
+    if (!confirm(`Delete run #${r.id} "${r.name}" and its trace? This cannot be undone.`)) return;
+    try {
+      await del(`/api/runs/${r.id}`);
+      st.selected.delete(r.id);
+      updateSel();
+      toast(`Run #${r.id} deleted`);
+      load();
+    } catch (e) { toast(`Delete failed: ${e.message}`, 'error'); }
+  }
+
+  updateSel();
+  await load();
+  return () => { disposed = true; clearTimeout(timer); };
+}

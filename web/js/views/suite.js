@@ -1,0 +1,183 @@
+// Paper suite: one button queues the paper's experiments (POST /api/suites/paper); the view follows
+// GET /api/suites/{id} and shows the Table 2 analogue with the paper's numbers beside ours, and the
+// paper's claims with their verdicts and the evidence behind each.
+import { get, post } from '../api.js';
+import { h, clear, fixed, fmt, controllerLabel, scenarioLabel, toast, CONTROLLER_ORDER } from '../util.js';
+import { TABLE2_ROWS, METRIC_LABELS, METRIC_UNITS, paperValue } from '../paper.js';
+
+const SUITE_KEY = 'pealab.suite';
+
+export async function mount(root, route) {
+  let suiteId = route.args[0] || safeGet(SUITE_KEY);
+  let timer = null;
+  let disposed = false;
+
+  const gainsSel = h('select', { id: 'suite-gains', 'aria-label': 'Gains' },
+    [['both', 'paper and tuned gains'], ['paper', 'paper gains (Table 1)'], ['tuned', 'tuned gains']].map(([v, l]) => h('option', { value: v }, l)));
+  const runBtn = h('button.btn.btn-primary', { type: 'button', id: 'run-suite', on: { click: start } }, 'Run the paper suite');
+  root.append(h('div.view-head', h('h1', 'Paper suite'), h('span.spacer'), gainsSel, runBtn));
+  root.append(h('p.muted', { style: { maxWidth: '900px' } },
+    'The paper\'s experiments — sines at 0.1, 1, 2 and 10 Hz and the hybrid 2 + 5 Hz reference with a 1 µm input step at 2.5 s — for open loop, PID+DOB, ASMC and OLNN-SMC, each stored as a run. ',
+    'The claims are checked by the same core code as ', h('code', 'pealab suite paper'), '.'));
+  const progressBox = h('section.panel', { id: 'suite-progress' });
+  const tablesBox = h('div', { id: 'suite-tables' });
+  const claimsBox = h('section.panel.hidden', { id: 'suite-claims' });
+  root.append(progressBox, tablesBox, claimsBox);
+
+  if (suiteId) poll();
+  else progressBox.append(h('p.muted', 'No suite run yet from this browser. The button above queues every run of the suite; it takes a few seconds.'));
+
+  async function start() {
+    runBtn.disabled = true;
+    try {
+      const res = await post('/api/suites/paper', { gains: gainsSel.value });
+      suiteId = String(res.id);
+      safeSet(SUITE_KEY, suiteId);
+      toast(`Suite ${res.id} queued: ${(res.run_ids || []).length} runs`, 'ok');
+      history.replaceState(null, '', `#/suite/${suiteId}`);
+      clear(tablesBox);
+      claimsBox.classList.add('hidden');
+      poll();
+    } catch (e) {
+      toast(`Cannot start the suite: ${e.message}`, 'error');
+      runBtn.disabled = false;
+    }
+  }
+
+  async function poll() {
+    clearTimeout(timer);
+    let s;
+    try {
+      s = await get(`/api/suites/${encodeURIComponent(suiteId)}`);
+    } catch (e) {
+      if (disposed) return;
+      clear(progressBox).append(h('p', `Suite ${suiteId}: ${e.message}`));
+      runBtn.disabled = false;
+      return;
+    }
+    if (disposed) return;
+    renderProgress(s);
+    if (s.status === 'completed' || s.status === 'failed') {
+      runBtn.disabled = false;
+      renderTables(s);
+      renderClaims(s);
+      root.dataset.ready = 'suite';
+    } else {
+      runBtn.disabled = true;
+      timer = setTimeout(poll, 700);
+    }
+  }
+
+  function renderProgress(s) {
+    clear(progressBox);
+    const done = s.done ?? 0, total = s.total ?? 0;
+    const pct = total ? (100 * done) / total : 0;
+    progressBox.append(h('div.row',
+      h('b', `Suite ${s.id}`), h('span.badge', { class: s.status === 'completed' ? 'status-completed' : s.status === 'failed' ? 'status-failed' : 'status-running' }, s.status),
+      h('div.progress', { class: s.status === 'completed' ? 'done' : undefined, role: 'progressbar', 'aria-label': 'Suite progress', 'aria-valuemin': '0', 'aria-valuemax': String(total), 'aria-valuenow': String(done) }, h('div', { style: { width: `${pct}%` } })),
+      h('span.num', `${done} / ${total} runs`)));
+  }
+
+  function renderTables(s) {
+    clear(tablesBox);
+    const rows = s.rows || [];
+    const gainsSets = [...new Set(rows.map((r) => r.gains || 'paper'))];
+    if (!rows.length) { tablesBox.append(h('section.panel', h('p.muted', 'The suite returned no rows.'))); return; }
+    for (const g of gainsSets) tablesBox.append(table2(s, rows.filter((r) => (r.gains || 'paper') === g), g));
+  }
+
+  function renderClaims(s) {
+    clear(claimsBox);
+    const claims = s.claims || [];
+    claimsBox.classList.remove('hidden');
+    const held = claims.filter((c) => c.holds).length;
+    claimsBox.append(h('h2', 'The paper\'s claims ', h('span.muted.small', `${held} of ${claims.length} hold here`)));
+    const list = h('div.claims');
+    for (const c of claims) {
+      list.append(h('article.claim', { dataset: { claim: String(c.id), holds: String(!!c.holds) } },
+        h('div.claim-head',
+          h('span.badge', { class: c.holds ? 'verdict-holds' : 'verdict-fails' }, c.holds ? 'holds' : 'does not hold here'),
+          h('span.tag', `claim ${c.id}`), c.gains ? h('span.tag', `${c.gains} gains`) : null,
+          h('span.text', c.text)),
+        h('div.evidence', evidence(c.evidence))));
+    }
+    if (!claims.length) list.append(h('p.muted', 'No claims in the suite result.'));
+    claimsBox.append(list);
+  }
+
+  return () => { disposed = true; clearTimeout(timer); };
+}
+
+/** Table 2 analogue: rows as the paper prints them, a (ours, paper) pair of columns per controller. */
+function table2(s, rows, gains) {
+  const ctls = [...new Set([...CONTROLLER_ORDER, ...rows.map((r) => r.controller)])].filter((c) => rows.some((r) => r.controller === c));
+  const find = (ctl, scen) => rows.find((r) => r.controller === ctl && r.scenario === scen);
+  const paperOf = (row, metric, scen, ctl) => {
+    if (row && row.paper && typeof row.paper === 'object' && metric in row.paper) return row.paper[metric];
+    if (s.paper && s.paper[metric] && s.paper[metric][scen] && ctl in s.paper[metric][scen]) return s.paper[metric][scen][ctl];
+    return paperValue(metric, scen, ctl);
+  };
+  const extraScen = [...new Set(rows.map((r) => r.scenario))].filter((sc) => !TABLE2_ROWS.some((t) => t[2] === sc));
+  const tbody = h('tbody');
+  let lastMetric = null;
+  for (const [metric, , scen] of TABLE2_ROWS) {
+    const cells = ctls.map((c) => find(c, scen));
+    if (cells.every((r) => !r)) continue;
+    const ours = cells.map((r) => (r && r.metrics ? r.metrics[metric] : null));
+    const finite = ours.filter((v) => typeof v === 'number' && Number.isFinite(v));
+    const best = finite.length > 1 && Math.min(...finite) !== Math.max(...finite) ? Math.min(...finite) : null;
+    tbody.append(h('tr', { class: metric !== lastMetric ? 'group-start' : undefined },
+      h('th', { scope: 'row' }, metric !== lastMetric ? `${METRIC_LABELS[metric]} (${METRIC_UNITS[metric]})` : ''),
+      h('th', { scope: 'row', style: { fontWeight: 400 } }, scenarioLabel(scen)),
+      ctls.map((c, i) => {
+        const r = cells[i];
+        const v = ours[i];
+        const pv = paperOf(r, metric, scen, c);
+        return [
+          h('td.num', { class: best !== null && v === best ? 'best' : undefined, dataset: { controller: c, scenario: scen, metric } },
+            r && r.run_id ? h('a', { href: `#/live/${r.run_id}`, title: `run #${r.run_id}` }, fixed(v, 4)) : fixed(v, 4)),
+          h('td.num.paper', pv === null || pv === undefined ? '—' : fixed(pv, 4)),
+        ];
+      })));
+    lastMetric = metric;
+  }
+  const compareLinks = h('div.row.small', { style: { marginTop: '8px' } });
+  const byScen = {};
+  for (const r of rows) if (r.run_id) (byScen[r.scenario] = byScen[r.scenario] || []).push(r.run_id);
+  for (const [scen, ids] of Object.entries(byScen)) {
+    if (ids.length >= 2 && ids.length <= 6) compareLinks.append(h('a.btn.btn-sm', { href: `#/compare?ids=${ids.join(',')}` }, `Compare ${scenarioLabel(scen)}`));
+  }
+  const box = h('section.panel', { dataset: { gains } },
+    h('h2', `Table 2 analogue — ${gains} gains `, h('span.muted.small', gains === 'paper' ? 'Table 1 as printed' : gains === 'tuned' ? 'from pealab tune, same budget for every controller' : '')),
+    h('div.table-wrap', h('table.metrics.table2', { 'aria-label': `Table 2 analogue, ${gains} gains` },
+      h('thead',
+        h('tr', h('th', { rowspan: '2' }, 'Errors'), h('th', { rowspan: '2' }, ''), ctls.map((c) => h('th', { colspan: '2', style: { textAlign: 'center' } }, controllerLabel(c)))),
+        h('tr', ctls.map(() => [h('th.num', 'ours'), h('th.num', 'paper')]))),
+      tbody)),
+    extraScen.length ? h('p.muted.small', `Also run: ${extraScen.join(', ')}.`) : null,
+    compareLinks);
+  return box;
+}
+
+function evidence(ev) {
+  if (ev === null || ev === undefined) return h('span.muted', 'no evidence given');
+  if (typeof ev === 'string' || typeof ev === 'number' || typeof ev === 'boolean') return String(ev);
+  if (Array.isArray(ev)) {
+    if (ev.every((x) => x && typeof x === 'object' && !Array.isArray(x))) {
+      const keys = [...new Set(ev.flatMap((x) => Object.keys(x)))];
+      return h('table', h('thead', h('tr', keys.map((k) => h('th', k)))), h('tbody', ev.map((x) => h('tr', keys.map((k) => h('td.num', val(x[k])))))));
+    }
+    return h('ul', ev.map((x) => h('li', evidence(x))));
+  }
+  return h('table', h('tbody', Object.entries(ev).map(([k, v]) => h('tr', h('th', { scope: 'row', style: { fontWeight: 500 } }, k), h('td', v && typeof v === 'object' ? evidence(v) : h('span.num', val(v)))))));
+}
+
+function val(v) {
+  if (typeof v === 'number') return fmt(v, 5);
+  if (typeof v === 'boolean') return v ? 'yes' : 'no';
+  if (v === null || v === undefined) return '—';
+  return typeof v === 'object' ? JSON.stringify(v) : String(v);
+}
+
+function safeGet(k) { try { return localStorage.getItem(k); } catch { return null; } }
+function safeSet(k, v) { try { localStorage.setItem(k, v); } catch { /* ignore */ } }
