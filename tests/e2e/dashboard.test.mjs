@@ -190,6 +190,24 @@ test('download a trace as CSV from the runs table', async () => {
   log(`CSV of run ${id}: ${lines.length - 1} rows, columns ${header.join(' ')}`);
 });
 
+test('rerun a stored run with the same config, then delete the copy', async () => {
+  const src = fastIds[0];
+  await go('#/runs', 'runs');
+  const before = (await A.get('/api/runs?limit=500')).total;
+  const resP = page.waitForResponse((r) => r.url().endsWith('/api/runs') && r.request().method() === 'POST');
+  await page.click(`#runs-table tr[data-id="${src}"] button:has-text("Rerun")`);
+  const created = await (await resP).json();
+  const copy = await A.waitFinished(created.id);
+  const orig = await A.get(`/api/runs/${src}`);
+  assert.deepEqual(copy.config, orig.config, 'the rerun has the same canonical config');
+  assert.equal(copy.metrics.e_rms, orig.metrics.e_rms, 'same config and seed, same result');
+  await page.waitForSelector(`#runs-table tr[data-id="${created.id}"]`);
+  page.once('dialog', (d) => d.accept());
+  await page.click(`#runs-table tr[data-id="${created.id}"] button:has-text("Delete")`);
+  await page.waitForSelector(`#runs-table tr[data-id="${created.id}"]`, { state: 'detached' });
+  assert.equal((await A.get('/api/runs?limit=500')).total, before);
+});
+
 test('compare two runs and read their metrics from the table', async () => {
   const [a, b] = [fastIds[1], fastIds[2]];
   await go('#/runs', 'runs');
@@ -235,8 +253,12 @@ test('compare view of three 10 s runs: page load (printed, not asserted)', async
     const inPage = await page.evaluate(() => performance.now());
     times.push({ wall, inPage: Math.round(inPage), view: Number(await page.locator('main').getAttribute('data-load-ms')) });
   }
+  const overflow = await page.evaluate(() => document.documentElement.scrollWidth - window.innerWidth);
+  assert.ok(overflow <= 1, `no horizontal scroll at 1280x800 (${overflow} px)`);
   for (const t of times) log(`compare view of three 10 s runs: ${t.wall} ms from navigation to ready (page clock ${t.inPage} ms; view's own fetch+render ${t.view.toFixed(0)} ms)`);
-  console.log(`# compare page load (3 x 10 s runs): first ${times[0].wall} ms, median ${[...times].map((t) => t.wall).sort((x, y) => x - y)[1]} ms`);
+  const line = `compare page load (3 x 10 s runs, 1280x800): first ${times[0].wall} ms, median ${[...times].map((t) => t.wall).sort((x, y) => x - y)[1]} ms (navigation to all charts and tables drawn)`;
+  console.log(`# ${line}`);
+  fs.writeFileSync(path.join(OUT, 'timings.txt'), `${line}\n${times.map((t) => JSON.stringify(t)).join('\n')}\n`);
   await page.waitForTimeout(200);
   await shot('compare', { docs: true });
 });

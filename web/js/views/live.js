@@ -195,7 +195,9 @@ export async function mount(root, route) {
   }
 
   function onError(msg) {
-    if (msg.field && setTuneError(msg.field, msg.error)) { pending.delete(msg.field); return; }
+    // The field is the parameter's name ("kp"), possibly as a path ("controller.params.kp").
+    const name = msg.field ? String(msg.field).split('.').pop() : null;
+    if (name && setTuneError(name, msg.error)) { pending.delete(name); return; }
     toast(msg.error || 'error from the stream', 'error');
   }
 
@@ -513,6 +515,7 @@ export async function mount(root, route) {
       } catch (e) {
         pending.delete(p.name);
         setTuneError(p.name, e instanceof ApiError ? e.message : String(e));
+        return;
       }
     }
     if (row) row.querySelector('input.num-input').value = String(v);
