@@ -91,7 +91,8 @@ test('new experiment: a bad value is flagged before sending; a server field erro
   assert.ok(body.field, `the server names the field: ${JSON.stringify(body)}`);
   const serverErr = page.locator(`[data-field="${body.field}"] .error`);
   await serverErr.waitFor({ state: 'visible' });
-  assert.equal((await serverErr.textContent()).trim(), body.error);
+  const shown = (await serverErr.textContent()).trim();
+  assert.ok(shown.length > 10 && body.error.endsWith(shown), `"${shown}" is the server's "${body.error}"`);
   log(`server field error: ${body.field}: ${body.error}`);
   await page.locator(`[data-field="${body.field}"]`).scrollIntoViewIfNeeded();
   await shot('new-server-error', { fullPage: false });
@@ -268,7 +269,10 @@ test('paper suite: one button, progress, Table 2 with the paper beside ours, cla
   await page.waitForSelector('#run-suite');
   await page.selectOption('#suite-gains', 'paper');
   const t0 = Date.now();
+  const resP = page.waitForResponse((r) => r.url().endsWith('/api/suites/paper') && r.request().method() === 'POST');
   await page.click('#run-suite');
+  const res = await resP;
+  assert.equal(res.status(), 201, `POST /api/suites/paper: ${res.status()} ${await res.text()}`);
   await page.waitForSelector('main[data-ready="suite"]', { timeout: 90000 });
   log(`suite finished in the browser after ${Date.now() - t0} ms`);
   const cells = await page.locator('table.table2 td[data-metric]').count();

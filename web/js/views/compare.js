@@ -63,6 +63,7 @@ export async function mount(root, route) {
     errSeries.push({ label: `e #${r.id}`, stroke: c, spanGaps: true });
   });
   const zoomTo = async (win) => {
+    if (win && !(Number.isFinite(win[0]) && Number.isFinite(win[1]) && win[1] > win[0])) return;
     if (zoomCtl) zoomCtl.abort();
     zoomCtl = new AbortController();
     resetBtn.disabled = !win;
@@ -80,11 +81,17 @@ export async function mount(root, route) {
   const err = timeChart(errEl, { height: 200, y: { label: 'µm' }, series: errSeries, syncKey: 'compare', onZoom: (a, b) => zoomTo([Math.min(a, b), Math.max(a, b)]), onReset: () => zoomTo(null) });
   charts.push(pos, err);
 
+  // Each entry of "traces" is a trace answer ({channels, decimated, n, columns}); a bare columns
+  // object is accepted too.
+  const colsOf = (traces, r) => {
+    const tr = traces && traces[String(r.id)];
+    if (!tr) return { cols: {}, decimated: false };
+    return tr.columns ? { cols: tr.columns, decimated: !!tr.decimated } : { cols: tr, decimated: false };
+  };
+
   function setTraces(traces, win) {
-    const tables = runs.map((r) => {
-      const c = (traces && traces[String(r.id)]) || {};
-      return [c.t || [], c.xd || [], c.x || [], c.e || []];
-    });
+    const per = runs.map((r) => colsOf(traces, r));
+    const tables = per.map(({ cols: c }) => [c.t || [], c.xd || [], c.x || [], c.e || []]);
     const joined = tables.length ? uPlot.join(tables) : [[]];
     const posData = [joined[0]];
     const errData = [joined[0]];
@@ -94,10 +101,7 @@ export async function mount(root, route) {
       errData.push(joined[3 + i * 3]);
     });
     const n = tables.reduce((a, t) => a + t[0].length, 0);
-    const decimated = runs.some((r) => {
-      const c = traces && traces[String(r.id)];
-      return c && c.t && r.samples && c.t.length < countIn(r, win);
-    });
+    const decimated = per.some((p) => p.decimated);
     traceNote.textContent = `${decimated ? `min/max decimated, ≤ ${maxPoints} points per run` : 'full resolution'} · ${n.toLocaleString('en-US')} points${win ? ` · t ∈ [${win[0].toFixed(4)}, ${win[1].toFixed(4)}] s` : ''}`;
     traceNote.dataset.decimated = String(decimated);
     pos.setData(posData);
@@ -143,7 +147,7 @@ export async function mount(root, route) {
   if (loopSeries.length) {
     loopSeries.unshift({ label: 'x = xd', stroke: '#9aa5b1', dash: [4, 4], width: 1, data: [[lo, hi], [lo, hi]] });
     charts.push(xyChart(loopEl, { height: 320, xLabel: 'xd (µm)', yLabel: 'x (µm)', series: loopSeries }));
-    loopNote.textContent = 'x against xd over each run\'s metrics window';
+    loopNote.textContent = 'x against xd, metrics window';
   } else {
     loopEl.append(h('p.muted.empty', 'No trace for the loops.'));
   }
@@ -167,7 +171,7 @@ export async function mount(root, route) {
       height: 320, xLabel: 'f (Hz)', xName: 'f', xFormat: (v) => `${fmt(v, 4)} Hz`, logX: true, logY: true, y: { label: '|E(f)| µm' },
       series: runs.map((r) => ({ label: `#${r.id}`, stroke: color.get(String(r.id)), spanGaps: true })), data: joined,
     }));
-    fftNote.textContent = `amplitude of e, last ${nfft} samples of the window, Hann, peak per log bin`;
+    fftNote.textContent = `|E(f)| of the last ${nfft} samples of the window · Hann · peak per log bin`;
   } else {
     fftEl.append(h('p.muted.empty', 'No error trace for the spectrum.'));
   }
@@ -182,12 +186,6 @@ export async function mount(root, route) {
     if (zoomCtl) zoomCtl.abort();
     for (const c of charts) c.destroy();
   };
-}
-
-function countIn(run, win) {
-  const dt = run.dt || (run.config && run.config.dt);
-  if (!win || !dt) return run.samples || Infinity;
-  return Math.floor((win[1] - win[0]) / dt);
 }
 
 function metricsWindow(r) {

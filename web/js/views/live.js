@@ -219,7 +219,12 @@ export async function mount(root, route) {
     if (!ev) return;
     const p = ev.payload || {};
     const key = `${ev.kind}|${p.name}|${Number(ev.t).toFixed(6)}`;
-    if (state.events.some((e) => e.key === key)) return;
+    const seen = state.events.findIndex((e) => e.key === key);
+    if (seen >= 0) {
+      // The server's event may say more than our ack did (the old value): keep the richer one.
+      if (p.old !== undefined && (state.events[seen].payload || {}).old === undefined) { state.events[seen] = { ...ev, key }; renderEvents(); }
+      return;
+    }
     state.events.push({ ...ev, key });
     if (ev.kind === 'param' && Number.isFinite(ev.t)) {
       state.markers.push({ t: ev.t, label: `${p.name} = ${fmt(p.value, 4)}`, color: '#8a2be2' });
@@ -558,6 +563,9 @@ function describePayload(e) {
   const p = e.payload || {};
   if (e.kind === 'param') return `${p.name} ${p.old !== undefined ? `${fmt(p.old, 5)} → ` : '= '}${fmt(p.value, 5)}`;
   if (typeof p === 'string') return p;
+  if (e.kind === 'status' && p.status) return `→ ${p.status}${p.reason ? ` (${p.reason})` : ''}${p.error ? ` (${p.error})` : ''}`;
+  if (p.message) return p.message;
+  if (p.reason) return p.reason;
   const s = JSON.stringify(p);
   return s === '{}' ? '' : s;
 }

@@ -424,10 +424,12 @@ export async function mount(root, route) {
       toast(`Run #${res.id} ${res.status || 'queued'}`, 'ok');
       location.hash = `#/live/${res.id}`;
     } catch (err) {
-      if (err instanceof ApiError && err.field && setError(err.field, err.message)) {
+      // The server's sentence may repeat the path ("duration: ... "): next to the field, drop it.
+      const msg = err.field && err.message.startsWith(`${err.field}: `) ? err.message.slice(err.field.length + 2) : err.message;
+      if (err instanceof ApiError && err.field && setError(err.field, msg)) {
         const el = form.querySelector(`[data-path="${cssEscape(err.field)}"]`);
         if (el) { const d = el.closest('details'); if (d) d.open = true; el.focus(); }
-        banner.textContent = `The server refused the experiment: ${err.field}: ${err.message}`;
+        banner.textContent = `The server refused the experiment: ${err.field}: ${msg}`;
       } else {
         banner.textContent = `The server refused the experiment${err.field ? ` (${err.field})` : ''}: ${err.message}`;
       }
