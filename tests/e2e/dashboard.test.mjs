@@ -306,6 +306,46 @@ test('narrow window and keyboard: views fit, navigation is reachable by Tab', as
   await shot('new');
 });
 
+test('with --token-file: the UI asks for the token, stores it, and sends it (REST and WebSocket)', async () => {
+  const tokenDir = fs.mkdtempSync(path.join(OUT, 'token-'));
+  const tokenFile = path.join(tokenDir, 'token');
+  const token = 'e2e-secret-token-0123456789';
+  fs.writeFileSync(tokenFile, `${token}\n`);
+  const secured = await startServer({ outDir: OUT, extraArgs: ['--token-file', tokenFile], name: 'server-token', external: false });
+  const p2 = await browser.ctx.newPage();
+  const own = [];
+  p2.on('console', (m) => { if (m.type() === 'error' && !/status of 401/.test(m.text())) own.push(m.text()); });
+  p2.on('pageerror', (e) => own.push(e.message));
+  try {
+    await p2.goto(`${secured.url}/#/new`);
+    await p2.waitForSelector('main[data-ready="new"]');
+    await p2.evaluate(() => localStorage.removeItem('pealab.token'));
+    const presets = await api(secured.url).get('/api/presets');
+    await p2.click(`button.preset[data-preset="${(presets.find((x) => x.id === 'sine_1hz') || presets[0]).id}"]`);
+    const first = p2.waitForResponse((r) => r.url().endsWith('/api/runs') && r.request().method() === 'POST');
+    await p2.click('#start-run');
+    assert.equal((await first).status(), 401, 'without the token the server refuses');
+    await p2.waitForSelector('#token-dialog[open]');
+    await p2.fill('#token-input', token);
+    await p2.click('#token-save');
+    assert.equal(await p2.evaluate(() => localStorage.getItem('pealab.token')), token);
+    const second = p2.waitForResponse((r) => r.url().endsWith('/api/runs') && r.request().method() === 'POST');
+    await p2.click('#start-run');
+    const res = await second;
+    assert.equal(res.status(), 201);
+    assert.equal(res.request().headers().authorization, `Bearer ${token}`);
+    await p2.waitForURL(/#\/live\/\d+/);
+    // The stream carries ?token= and delivers samples.
+    await p2.waitForFunction(() => Number(document.querySelector('#live-charts')?.dataset.points || 0) > 1000, null, { timeout: 15000 });
+    await p2.waitForSelector('main[data-final]', { timeout: 20000 });
+    assert.deepEqual(own, []);
+  } finally {
+    await p2.close();
+    await secured.stop();
+    fs.rmSync(tokenDir, { recursive: true, force: true });
+  }
+});
+
 test('no console errors or page errors during the tests', () => {
   assert.deepEqual(problems, []);
 });

@@ -34,8 +34,8 @@ const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
  * Starts the server. PEALAB_BIN is the built binary (ctest passes $<TARGET_FILE:pealab>);
  * PEALAB_E2E_URL instead points the tests at a server that is already running.
  */
-export async function startServer({ outDir }) {
-  if (process.env.PEALAB_E2E_URL) return { url: process.env.PEALAB_E2E_URL.replace(/\/$/, ''), stop: async () => {} };
+export async function startServer({ outDir, extraArgs = [], name = 'server', external = true }) {
+  if (external && process.env.PEALAB_E2E_URL) return { url: process.env.PEALAB_E2E_URL.replace(/\/$/, ''), stop: async () => {} };
   const bin = process.env.PEALAB_BIN || path.join(repoRoot, 'build', 'pealab');
   if (!fs.existsSync(bin)) throw new Error(`pealab binary not found at ${bin} (set PEALAB_BIN)`);
   const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'pealab-e2e-db-'));
@@ -44,15 +44,15 @@ export async function startServer({ outDir }) {
     throw new Error(`${webRoot}/vendor/uPlot.esm.js is missing: build first (make build vendors uPlot)`);
   }
   const port = await freePort();
-  const args = ['serve', '--listen', `127.0.0.1:${port}`, '--db', path.join(tmp, 'e2e.db'), '--web-root', webRoot];
-  const log = fs.openSync(path.join(outDir, 'server.log'), 'w');
+  const args = ['serve', '--listen', `127.0.0.1:${port}`, '--db', path.join(tmp, 'e2e.db'), '--web-root', webRoot, ...extraArgs];
+  const log = fs.openSync(path.join(outDir, `${name}.log`), 'w');
   const child = spawn(bin, args, { stdio: ['ignore', log, log] });
   let exited = null;
   child.on('exit', (code, sig) => { exited = { code, sig }; });
   const url = `http://127.0.0.1:${port}`;
   const t0 = Date.now();
   for (;;) {
-    if (exited) throw new Error(`pealab serve exited early (${JSON.stringify(exited)}); see ${outDir}/server.log`);
+    if (exited) throw new Error(`pealab serve exited early (${JSON.stringify(exited)}); see ${outDir}/${name}.log`);
     try {
       const r = await fetch(`${url}/api/health`);
       if (r.ok) break;
@@ -63,6 +63,7 @@ export async function startServer({ outDir }) {
   return {
     url,
     args,
+    tmp,
     async stop() {
       if (exited) return;
       child.kill('SIGTERM');
