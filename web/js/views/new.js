@@ -83,8 +83,15 @@ export async function mount(root, route) {
   }
   const controllers = [...sch.controllers].sort((a, b) => orderOf(a.type) - orderOf(b.type));
   const plant = sch.plant;
+  if (!plant.defaults) plant.defaults = Object.fromEntries((plant.params || []).map((q) => [q.name, q.default]));
   const presets = sch.presets || [];
 
+  // Presets may spell out every plant value (canonical form): the form shows only real overrides.
+  const fromPreset = (e) => {
+    const out = mergeDefaults(e);
+    out.backend.plant = plantOverrides(out.backend.plant, plant.defaults);
+    return out;
+  };
   let exp = clone(DEFAULT_EXPERIMENT);
   let presetId = null;
   let pace = 'fast';
@@ -98,9 +105,9 @@ export async function mount(root, route) {
     } catch (e) { toast(`Run ${fromRun}: ${e.message}`, 'error'); }
   } else if (route.query.get('preset')) {
     const p = presets.find((x) => x.id === route.query.get('preset'));
-    if (p) { exp = mergeDefaults(p.experiment); presetId = p.id; }
+    if (p) { exp = fromPreset(p.experiment); presetId = p.id; }
   } else if (presets.length) {
-    exp = mergeDefaults(presets[0].experiment);
+    exp = fromPreset(presets[0].experiment);
     presetId = presets[0].id;
   }
 
@@ -137,7 +144,7 @@ export async function mount(root, route) {
       const ctl = e.controller ? controllerLabel(e.controller.type) : '';
       presetBox.append(h('button.preset', {
         type: 'button', 'aria-pressed': String(p.id === presetId), dataset: { preset: p.id },
-        on: { click: () => { presetId = p.id; exp = mergeDefaults(p.experiment); renderAll(); } },
+        on: { click: () => { presetId = p.id; exp = fromPreset(p.experiment); renderAll(); } },
       }, h('b', p.title || p.id), h('span', [ctl, e.duration ? `${e.duration} s` : ''].filter(Boolean).join(' · '))));
     }
     if (!presets.length) presetBox.append(h('p.muted', 'The server lists no presets.'));
