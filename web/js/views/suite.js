@@ -83,7 +83,16 @@ export async function mount(root, route) {
     const rows = s.rows || [];
     const gainsSets = [...new Set(rows.map((r) => r.gains || 'paper'))];
     if (!rows.length) { tablesBox.append(h('section.panel', h('p.muted', 'The suite returned no rows.'))); return; }
-    for (const g of gainsSets) tablesBox.append(table2(s, rows.filter((r) => (r.gains || 'paper') === g), g));
+    const variant = (r) => r.variant || 'nominal';
+    for (const g of gainsSets) {
+      const mine = rows.filter((r) => (r.gains || 'paper') === g);
+      const nominal = mine.filter((r) => variant(r) === 'nominal');
+      tablesBox.append(table2(s, nominal, g));
+      const perturbed = mine.filter((r) => variant(r) === 'perturbed');
+      if (perturbed.length) tablesBox.append(table2(s, perturbed, g, { perturbed: true, nominal }));
+      const other = mine.filter((r) => !['nominal', 'perturbed'].includes(variant(r)));
+      if (other.length) tablesBox.append(otherRows(other, g));
+    }
   }
 
   function renderClaims(s) {
@@ -108,8 +117,11 @@ export async function mount(root, route) {
   return () => { disposed = true; clearTimeout(timer); };
 }
 
-/** Table 2 analogue: rows as the paper prints them, a (ours, paper) pair of columns per controller. */
-function table2(s, rows, gains) {
+/**
+ * Table 2 analogue: rows as the paper prints them, a (ours, paper) pair of columns per controller.
+ * For the perturbed stage the pair is (perturbed, nominal): the paper has no numbers for it.
+ */
+function table2(s, rows, gains, opt = {}) {
   const ctls = [...new Set([...CONTROLLER_ORDER, ...rows.map((r) => r.controller)])].filter((c) => rows.some((r) => r.controller === c));
   const find = (ctl, scen) => rows.find((r) => r.controller === ctl && r.scenario === scen);
   const paperOf = (row, metric, scen, ctl) => {
@@ -132,10 +144,18 @@ function table2(s, rows, gains) {
       ctls.map((c, i) => {
         const r = cells[i];
         const v = ours[i];
-        const pv = paperOf(r, metric, scen, c);
+        let pv;
+        if (opt.perturbed) {
+          const nr = (opt.nominal || []).find((x) => x.controller === c && x.scenario === scen);
+          pv = nr && nr.metrics ? nr.metrics[metric] : undefined;
+        } else {
+          pv = paperOf(r, metric, scen, c);
+        }
+        const bad = r && r.status && r.status !== 'completed';
         return [
-          h('td.num', { class: best !== null && v === best ? 'best' : undefined, dataset: { controller: c, scenario: scen, metric } },
-            r && r.run_id ? h('a', { href: `#/live/${r.run_id}`, title: `run #${r.run_id}` }, fixed(v, 4)) : fixed(v, 4)),
+          h('td.num', { class: best !== null && v === best ? 'best' : undefined, dataset: opt.perturbed ? { perturbed: c } : { controller: c, scenario: scen, metric }, title: bad ? `run ${r.status}` : undefined },
+            r && r.run_id ? h('a', { href: `#/live/${r.run_id}`, title: `run #${r.run_id}` }, fixed(v, 4)) : fixed(v, 4),
+            bad ? h('span.badge.status-diverged', { style: { marginLeft: '4px' } }, r.status) : null),
           h('td.num.paper', pv === null || pv === undefined ? '—' : fixed(pv, 4)),
         ];
       })));
@@ -147,16 +167,30 @@ function table2(s, rows, gains) {
   for (const [scen, ids] of Object.entries(byScen)) {
     if (ids.length >= 2 && ids.length <= 6) compareLinks.append(h('a.btn.btn-sm', { href: `#/compare?ids=${ids.join(',')}` }, `Compare ${scenarioLabel(scen)}`));
   }
-  const box = h('section.panel', { dataset: { gains } },
-    h('h2', `Table 2 analogue — ${gains} gains `, h('span.muted.small', gains === 'paper' ? 'Table 1 as printed' : gains === 'tuned' ? 'from pealab tune, same budget for every controller' : '')),
-    h('div.table-wrap', h('table.metrics.table2', { 'aria-label': `Table 2 analogue, ${gains} gains` },
+  const box = h('section.panel', { dataset: { gains, variant: opt.perturbed ? 'perturbed' : 'nominal' } },
+    opt.perturbed
+      ? h('h2', `Perturbed stage — ${gains} gains `, h('span.muted.small', 'the same gains, no retuning, on a perturbed stage (robustness claim); nominal beside'))
+      : h('h2', `Table 2 analogue — ${gains} gains `, h('span.muted.small', gains === 'paper' ? 'Table 1 as printed' : gains === 'tuned' ? 'from pealab tune, same budget for every controller' : '')),
+    h('div.table-wrap', h('table.metrics', { class: opt.perturbed ? 'table2-perturbed' : 'table2', 'aria-label': `${opt.perturbed ? 'Perturbed stage' : 'Table 2 analogue'}, ${gains} gains` },
       h('thead',
         h('tr', h('th', { rowspan: '2' }, 'Errors'), h('th', { rowspan: '2' }, ''), ctls.map((c) => h('th', { colspan: '2', style: { textAlign: 'center' } }, controllerLabel(c)))),
-        h('tr', ctls.map(() => [h('th.num', 'ours'), h('th.num', 'paper')]))),
+        h('tr', ctls.map(() => (opt.perturbed ? [h('th.num', 'perturbed'), h('th.num', 'nominal')] : [h('th.num', 'ours'), h('th.num', 'paper')])))),
       tbody)),
     extraScen.length ? h('p.muted.small', `Also run: ${extraScen.join(', ')}.`) : null,
     compareLinks);
   return box;
+}
+
+/** Rows that are neither nominal nor perturbed (the identification experiment): as they come. */
+function otherRows(rows, gains) {
+  const keys = [...new Set(rows.flatMap((r) => Object.keys(r.metrics || {})))];
+  const fin = [...new Set(rows.flatMap((r) => Object.keys(r.finals || {})))];
+  return h('section.panel', { dataset: { gains, variant: 'other' } },
+    h('h2', `Other experiments — ${gains} gains`),
+    h('div.table-wrap', h('table.metrics', h('thead', h('tr', h('th', 'experiment'), h('th', 'controller'), h('th', 'status'),
+      keys.map((k) => h('th.num', METRIC_LABELS[k] || k)), fin.map((k) => h('th.num', k)))),
+    h('tbody', rows.map((r) => h('tr', h('td', `${r.variant || ''} ${r.scenario}`.trim()), h('td', controllerLabel(r.controller)), h('td', r.status || '—'),
+      keys.map((k) => h('td.num', val((r.metrics || {})[k]))), fin.map((k) => h('td.num', val((r.finals || {})[k])))))))));
 }
 
 function evidence(ev) {
