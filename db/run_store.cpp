@@ -43,7 +43,7 @@ void from_le_bytes(const std::byte* p, std::size_t n_values, std::vector<double>
 // Fixed SQL texts, so each is prepared once per connection.
 const std::string kRunColumns =
     "id, name, scenario, status, pace, controller, backend, config, dt, total_steps, steps_done, created_at, "
-    "started_at, finished_at, metrics, error, version, suite_id";
+    "started_at, finished_at, metrics, error, version, suite_id, finals";
 
 RunRow read_run(const Statement& s) {
   RunRow r;
@@ -65,6 +65,7 @@ RunRow read_run(const Statement& s) {
   r.error = s.opt_text(15);
   r.version = s.text(16);
   r.suite_id = s.opt_int64(17);
+  r.finals_json = s.opt_text(18);
   return r;
 }
 
@@ -270,7 +271,7 @@ bool RunStore::save_result(std::int64_t id, const RunResult& r) {
   Transaction tx(c);
   static const std::string upd =
       std::string("UPDATE runs SET status = ?2, error = ?3, metrics = ?4, e_rl = ?5, e_rms = ?6, e_max = ?7, "
-                  "steps_done = ?8, finished_at = ") +
+                  "steps_done = ?8, finals = ?9, finished_at = ") +
       kNow + " WHERE id = ?1 AND status IN ('queued', 'running')";
   c.prepare(upd)
       .bind(1, id)
@@ -281,6 +282,7 @@ bool RunStore::save_result(std::int64_t id, const RunResult& r) {
       .bind(6, r.e_rms)
       .bind(7, r.e_max)
       .bind(8, r.steps_done)
+      .bind(9, r.finals_json)
       .exec();
   if (c.changes() == 0) return false;
   c.prepare("DELETE FROM traces WHERE run_id = ?1").bind(1, id).exec();

@@ -38,6 +38,7 @@ struct RunRow {
   std::int64_t id = 0;
   std::string name, scenario, status, pace, controller, backend, config_json, created_at, version;
   std::optional<std::string> started_at, finished_at, metrics_json, error;
+  std::optional<std::string> finals_json;  ///< named scalars computed at the end (suites)
   double dt = 0.0;
   std::int64_t total_steps = 0, steps_done = 0;
   std::optional<std::int64_t> suite_id;
@@ -71,6 +72,7 @@ struct RunResult {
   std::string status;               ///< completed | diverged | stopped | failed
   std::optional<std::string> error;
   std::string metrics_json;
+  std::optional<std::string> finals_json;  ///< JSON object of named scalars, if any
   double e_rl = 0.0, e_rms = 0.0, e_max = 0.0;  ///< copies for sorting (non-finite -> NULL)
   std::int64_t steps_done = 0;
   double dt = 0.0;

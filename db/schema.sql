@@ -1,4 +1,4 @@
--- The current pealab database schema, in one piece (PRAGMA user_version = 2).
+-- The current pealab database schema, in one piece (PRAGMA user_version = 3).
 -- Databases are built and upgraded only by db/migrations/NNNN_*.sql, applied in order at start;
 -- this file is the readable sum of them, and tests/db/migrations_test.cpp proves the two agree.
 
@@ -33,7 +33,8 @@ CREATE TABLE runs (
   e_max       REAL,
   error       TEXT,                           -- divergence / failure / interruption reason
   version     TEXT    NOT NULL,               -- pealab version that ran it
-  suite_id    INTEGER REFERENCES suites (id) ON DELETE SET NULL
+  suite_id    INTEGER REFERENCES suites (id) ON DELETE SET NULL,
+  finals      TEXT                            -- JSON {"name": number} computed at the end, or NULL
 );
 CREATE INDEX runs_by_created ON runs (created_at);
 CREATE INDEX runs_by_status ON runs (status);

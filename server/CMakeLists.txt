@@ -9,6 +9,7 @@ add_library(pealab_server STATIC
   cli/serve_command.cpp
 )
 target_include_directories(pealab_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+include(lab_server.cmake)
 target_link_libraries(pealab_server PUBLIC pealab_core pealab_db nlohmann_json::nlohmann_json CLI11::CLI11 Threads::Threads)
 target_compile_definitions(pealab_server PUBLIC PEALAB_VERSION="${PROJECT_VERSION}")
 

@@ -1,27 +1,179 @@
-// Placeholder until the server lands: runs the paper's scenarios in open loop.
-#include <cstdio>
+// pealab serve: the lab server (REST + WebSocket + static web UI) over the run store.
+#include <csignal>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <pthread.h>
+#include <spdlog/sinks/stdout_sinks.h>
+#include <spdlog/spdlog.h>
+#include <thread>
 
+#include <boost/asio/ip/address.hpp>
+
+#include "api/api.hpp"
 #include "cli/commands.hpp"
-#include "experiment/experiment.hpp"
-#include "experiment/paper_scenarios.hpp"
+#include "db/run_store.hpp"
+#include "db/sqlite.hpp"
+#include "http/server.hpp"
+#include "runs/run_manager.hpp"
 
 namespace pealab::cli {
 
-void add_serve_command(CLI::App& app) {
-  auto* cmd = app.add_subcommand("serve", "Start the lab server (not yet: runs the paper scenarios in open loop)");
-  static std::string listen = "127.0.0.1:8080", db = "data/pealab.db";
-  cmd->add_option("--listen", listen, "address:port to listen on");
-  cmd->add_option("--db", db, "SQLite database file");
-  cmd->callback([] {
-    std::cout << "| scenario | e_RL (%) | e_rms (um) | e_max (um) |\n|---|---|---|---|\n";
-    for (const auto& s : paper_scenarios()) {
-      Experiment e(s.config);
-      e.run();
-      const auto m = e.metrics();
-      std::printf("| %s | %.3f | %.4f | %.4f |\n", s.id.c_str(), m.e_rl, m.e_rms, m.e_max);
+namespace {
+
+struct ServeOptions {
+  std::string listen = "127.0.0.1:8080";
+  std::string db = "data/pealab.db";
+  int workers = 2;
+  int threads = 2;
+  std::string token_file;
+  std::vector<std::string> allow_origins;
+  std::string web_root = "web";
+  std::size_t max_body = 1 << 20;
+  std::size_t max_queue = 256;
+  std::size_t max_connections = 256;
+  double max_values = 40e6;
+  std::string log_level = "info";
+};
+
+bool split_listen(const std::string& s, std::string& host, unsigned short& port) {
+  const auto colon = s.rfind(':');
+  if (colon == std::string::npos) return false;
+  host = s.substr(0, colon);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  if (host.empty() || host == "localhost") host = "127.0.0.1";
+  try {
+    const int p = std::stoi(s.substr(colon + 1));
+    if (p < 0 || p > 65535) return false;
+    port = static_cast<unsigned short>(p);
+  } catch (...) {
+    return false;
+  }
+  return true;
+}
+
+int serve(const ServeOptions& o) {
+  // Signals are taken by sigwait() in this thread: block them before any thread starts.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  auto log = spdlog::stdout_logger_mt("pealab");
+  log->set_pattern("%Y-%m-%dT%H:%M:%S.%eZ %l %v", spdlog::pattern_time_type::utc);
+  log->set_level(spdlog::level::from_str(o.log_level));
+  log->flush_on(spdlog::level::info);
+
+  std::string host;
+  unsigned short port = 0;
+  if (!split_listen(o.listen, host, port)) {
+    std::cerr << "pealab serve: --listen expects HOST:PORT, got '" << o.listen << "'\n";
+    return kExitBadInput;
+  }
+  boost::system::error_code ec;
+  const auto addr = boost::asio::ip::make_address(host, ec);
+  if (ec) {
+    std::cerr << "pealab serve: '" << host << "' is not an IP address\n";
+    return kExitBadInput;
+  }
+  std::string token;
+  if (!o.token_file.empty()) {
+    std::ifstream in(o.token_file);
+    if (!in) {
+      std::cerr << "pealab serve: cannot read the token file '" << o.token_file << "'\n";
+      return kExitBadInput;
     }
-    std::cout << "\nThe HTTP server comes with the server issue; this is the open-loop baseline.\n";
+    std::getline(in, token);
+    while (!token.empty() && std::isspace(static_cast<unsigned char>(token.back()))) token.pop_back();
+    while (!token.empty() && std::isspace(static_cast<unsigned char>(token.front()))) token.erase(0, 1);
+    if (token.size() < 16) {
+      std::cerr << "pealab serve: the token in '" << o.token_file << "' must be at least 16 characters\n";
+      return kExitBadInput;
+    }
+  }
+  if (!addr.is_loopback() && token.empty()) {
+    std::cerr << "pealab serve: refusing to listen on " << host
+              << " (not loopback) without --token-file: anyone on the network could run and delete experiments\n";
+    return kExitBadInput;
+  }
+
+  try {
+    if (const auto dir = std::filesystem::path(o.db).parent_path(); !dir.empty())
+      std::filesystem::create_directories(dir);
+    db::RunStore::Options so;
+    so.readers = std::max(2, o.threads);
+    so.version = PEALAB_VERSION;
+    db::RunStore store(o.db, so);
+    runs::RunManager::Options mo;
+    mo.workers = std::max(1, o.workers);
+    mo.max_queue = o.max_queue;
+    runs::RunManager manager(store, mo);
+    const int interrupted =
+        manager.start("the server stopped before the run finished; marked at the next start");
+    if (interrupted > 0) log->warn("db interrupted={} (runs left queued or running by the previous server)", interrupted);
+
+    api::ApiOptions ao;
+    ao.token = token;
+    ao.allow_origins = o.allow_origins;
+    ao.web_root = o.web_root;
+    ao.limits.max_values = o.max_values;
+    api::Api api(store, manager, ao);
+
+    http::SessionLimits limits;
+    limits.max_body = o.max_body;
+    limits.max_connections = o.max_connections;
+    http::Server server(api, limits, log, o.threads);
+    const auto ep = server.listen(addr.to_string(), port);
+    server.start();
+    const std::string url = "http://" + (addr.is_v6() ? "[" + ep.address().to_string() + "]" : ep.address().to_string()) +
+                            ":" + std::to_string(ep.port());
+    log->info("serve listening={} db={} workers={} threads={} auth={} web={}", url, o.db, mo.workers, o.threads,
+              token.empty() ? "off" : "token", o.web_root);
+    std::cout << "pealab serve: listening on " << url << std::endl;
+
+    int sig = 0;
+    sigwait(&signals, &sig);
+    log->info("serve signal={} draining: running runs stop and are stored, queued runs are marked interrupted",
+              sig == SIGTERM ? "SIGTERM" : "SIGINT");
+    server.stop_accepting();
+    manager.shutdown(std::string("the server was shut down (") + (sig == SIGTERM ? "SIGTERM" : "SIGINT") + ")");
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));  // final WebSocket messages go out
+    server.stop();
+    log->info("serve stopped");
+    return 0;
+  } catch (const db::DbError& e) {
+    std::cerr << "pealab serve: database: " << e.what() << "\n";
+    return 1;
+  } catch (const boost::system::system_error& e) {
+    std::cerr << "pealab serve: cannot listen on " << o.listen << ": " << e.code().message() << "\n";
+    return 1;
+  }
+}
+
+}  // namespace
+
+void add_serve_command(CLI::App& app) {
+  auto o = std::make_shared<ServeOptions>();
+  auto* cmd = app.add_subcommand("serve", "Start the lab server: REST API, live WebSocket streams, web UI, SQLite run store");
+  cmd->add_option("--listen", o->listen, "HOST:PORT to listen on (port 0 picks a free one)")->capture_default_str();
+  cmd->add_option("--db", o->db, "SQLite database file (created with its directory if missing)")->capture_default_str();
+  cmd->add_option("--workers", o->workers, "runs executing at once")->capture_default_str()->check(CLI::Range(1, 256));
+  cmd->add_option("--threads", o->threads, "HTTP/WebSocket I/O threads")->capture_default_str()->check(CLI::Range(1, 256));
+  cmd->add_option("--token-file", o->token_file,
+                  "file holding the access token; then POST/PATCH/DELETE and WebSockets need Authorization: Bearer <token>. "
+                  "Required to listen beyond loopback");
+  cmd->add_option("--allow-origin", o->allow_origins,
+                  "extra browser origin allowed for WebSockets and mutating requests, e.g. http://localhost:5173 (repeatable)");
+  cmd->add_option("--web-root", o->web_root, "directory of the web UI's static files")->capture_default_str();
+  cmd->add_option("--max-body", o->max_body, "largest request body in bytes (413 beyond)")->capture_default_str();
+  cmd->add_option("--max-queue", o->max_queue, "queued runs before POST /api/runs answers 503")->capture_default_str();
+  cmd->add_option("--max-connections", o->max_connections, "open connections before new ones get 503")->capture_default_str();
+  cmd->add_option("--max-values", o->max_values, "largest samples x channels of one run (8 bytes each)")->capture_default_str();
+  cmd->add_option("--log-level", o->log_level, "trace, debug, info, warn, error or off")->capture_default_str();
+  cmd->callback([o] {
+    const int rc = serve(*o);
+    if (rc != 0) throw CLI::RuntimeError(rc);
   });
 }
 

@@ -67,13 +67,16 @@ TEST(RunStore, LifeCycleIsStoredWithEvents) {
   store.append_event(id, 1.25, "param", R"({"name":"k","value":2})");
 
   const std::vector<double> t{-0.1, 0.0, 0.1, 0.2}, x{1.0, 2.0 / 3.0, -1e-300, 1e300};
-  EXPECT_TRUE(store.save_result(id, make_result(t, x, 0.5)));
+  auto result = make_result(t, x, 0.5);
+  result.finals_json = R"({"c_hat_ratio":0.98})";
+  EXPECT_TRUE(store.save_result(id, result));
   EXPECT_FALSE(store.save_result(id, make_result(t, x, 0.5))) << "a finished run is not overwritten";
 
   r = store.get_run(id);
   EXPECT_EQ(r->status, "completed");
   EXPECT_TRUE(r->started_at && r->finished_at);
   EXPECT_EQ(r->steps_done, 4);
+  EXPECT_EQ(*r->finals_json, R"({"c_hat_ratio":0.98})");
   const auto ev = store.events(id);
   ASSERT_EQ(ev.size(), 4u);  // queued, running, param, final status
   EXPECT_EQ(ev[0].kind, "status");

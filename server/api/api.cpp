@@ -1,0 +1,266 @@
+#include "api/api.hpp"
+
+#include <boost/version.hpp>
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <charconv>
+
+#include "api/openapi.hpp"
+#include "control/controller.hpp"
+#include "db/sqlite.hpp"
+#include "experiment/experiment.hpp"
+#include "experiment/paper_scenarios.hpp"
+#include "json/json_body.hpp"
+#include "plant/pea_stage.hpp"
+
+namespace pealab::api {
+
+using Json = nlohmann::json;
+using http::Request;
+using http::Response;
+
+namespace {
+
+std::string lower(std::string s) {
+  for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+bool constant_time_equal(const std::string& a, const std::string& b) {
+  if (a.size() != b.size()) return false;  // the length is no secret worth hiding
+  unsigned char diff = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i]);
+  return diff == 0;
+}
+
+bool is_mutating(const std::string& method) {
+  return method == "POST" || method == "PATCH" || method == "DELETE" || method == "PUT";
+}
+
+// Wraps a synchronous handler: exceptions become the API's error answers.
+template <class F>
+http::Handler sync(F f) {
+  return [f](const Request& req, const http::PathParams& params, http::Respond respond) {
+    Response res;
+    try {
+      res = f(req, params);
+    } catch (const ApiError& e) {
+      res = Response::error(e.status(), e.what(), e.field());
+    } catch (const json::ConfigError& e) {
+      res = Response::error(400, e.what(), e.field());
+    } catch (const db::DbError& e) {
+      res = Response::error(500, std::string("database error: ") + e.what());
+    } catch (const std::exception& e) {
+      res = Response::error(500, std::string("internal error: ") + e.what());
+    }
+    respond(std::move(res));
+  };
+}
+
+const std::string* query_value(const Request& req, const std::string& key) {
+  auto it = req.query.find(key);
+  return it == req.query.end() ? nullptr : &it->second;
+}
+
+}  // namespace
+
+std::int64_t parse_id(const std::string& segment, const char* what) {
+  std::int64_t id = 0;
+  const auto res = std::from_chars(segment.data(), segment.data() + segment.size(), id);
+  if (segment.empty() || res.ec != std::errc() || res.ptr != segment.data() + segment.size() || id <= 0 ||
+      segment[0] == '+' || segment[0] == '0')
+    throw ApiError(404, std::string("no ") + what + " '" + segment + "'");
+  return id;
+}
+
+Api::Api(db::RunStore& store, runs::RunManager& runs, ApiOptions options)
+    : store_(store), runs_(runs), options_(std::move(options)), static_files_(options_.web_root) {
+  Json doc = Json::parse(openapi_document());
+  doc["info"]["version"] = PEALAB_VERSION;
+  openapi_text_ = doc.dump();
+
+  auto& r = router_;
+  const auto id_of = [](const http::PathParams& p) { return parse_id(p.at("id")); };
+  r.add("GET", "/api/health", sync([this](const Request&, const http::PathParams&) { return health(); }));
+  r.add("GET", "/api/version", sync([this](const Request&, const http::PathParams&) { return version(); }));
+  r.add("GET", "/api/controllers", sync([this](const Request&, const http::PathParams&) { return controllers(); }));
+  r.add("GET", "/api/plant", sync([this](const Request&, const http::PathParams&) { return plant(); }));
+  r.add("GET", "/api/presets", sync([this](const Request&, const http::PathParams&) { return presets(); }));
+  r.add("GET", "/api/openapi.json", sync([this](const Request&, const http::PathParams&) { return openapi(); }));
+  r.add("POST", "/api/runs", sync([this](const Request& q, const http::PathParams&) { return create_run(q); }));
+  r.add("GET", "/api/runs", sync([this](const Request& q, const http::PathParams&) { return list_runs(q); }));
+  r.add("GET", "/api/runs/{id}", sync([this, id_of](const Request&, const http::PathParams& p) { return get_run(id_of(p)); }));
+  r.add("DELETE", "/api/runs/{id}",
+        sync([this, id_of](const Request&, const http::PathParams& p) { return delete_run(id_of(p)); }));
+  r.add("POST", "/api/runs/{id}/stop",
+        sync([this, id_of](const Request&, const http::PathParams& p) { return stop_run(id_of(p)); }));
+  r.add("PATCH", "/api/runs/{id}/params", [this, id_of](const Request& q, const http::PathParams& p, http::Respond respond) {
+    std::int64_t id = 0;
+    try {
+      id = id_of(p);
+    } catch (const ApiError& e) {
+      return respond(Response::error(e.status(), e.what(), e.field()));
+    }
+    patch_params(id, q, std::move(respond));
+  });
+  r.add("GET", "/api/runs/{id}/trace",
+        sync([this, id_of](const Request& q, const http::PathParams& p) { return trace(id_of(p), q); }));
+  r.add("GET", "/api/runs/{id}/stream", sync([](const Request&, const http::PathParams&) -> Response {
+          auto res = Response::error(426, "this endpoint is a WebSocket: send an Upgrade: websocket request");
+          res.headers.emplace_back("Upgrade", "websocket");
+          return res;
+        }));
+  r.add("GET", "/api/compare", sync([this](const Request& q, const http::PathParams&) { return compare(q); }));
+  r.add("POST", "/api/suites/paper", sync([this](const Request& q, const http::PathParams&) { return create_suite(q); }));
+  r.add("GET", "/api/suites/{id}", sync([this](const Request&, const http::PathParams& p) {
+          return get_suite(parse_id(p.at("id"), "suite"));
+        }));
+}
+
+// ---- security ---------------------------------------------------------------------------------
+
+bool Api::authorized(const Request& req, bool allow_query_token) const {
+  if (options_.token.empty()) return true;
+  const std::string& h = req.authorization;
+  if (h.size() > 7 && lower(h.substr(0, 7)) == "bearer ") {
+    std::string t = h.substr(7);
+    t.erase(0, t.find_first_not_of(' '));
+    if (constant_time_equal(t, options_.token)) return true;
+  }
+  if (allow_query_token) {
+    if (const std::string* t = query_value(req, "token"); t && constant_time_equal(*t, options_.token)) return true;
+  }
+  return false;
+}
+
+bool Api::cross_origin_allowed(const Request& req) const {
+  std::string o = lower(req.origin);
+  while (!o.empty() && o.back() == '/') o.pop_back();
+  for (auto a : options_.allow_origins) {
+    a = lower(a);
+    while (!a.empty() && a.back() == '/') a.pop_back();
+    if (a == o) return true;
+  }
+  return false;
+}
+
+bool Api::origin_allowed(const Request& req) const {
+  if (!req.has_origin) return true;  // not a browser (curl, Python): nothing to check
+  const std::string o = lower(req.origin);
+  if (!req.host.empty() && (o == "http://" + lower(req.host) || o == "https://" + lower(req.host))) return true;
+  return cross_origin_allowed(req);
+}
+
+std::optional<Response> Api::check_websocket(const Request& req, std::int64_t& run_id) const {
+  const http::Route* route = nullptr;
+  http::PathParams params;
+  if (router_.match("GET", req.path, route, params) != http::Router::Match::kFound ||
+      route->pattern != "/api/runs/{id}/stream")
+    return Response::error(404, "no WebSocket endpoint at " + req.path);
+  if (!origin_allowed(req))
+    return Response::error(403, "origin '" + req.origin + "' is not allowed (see --allow-origin)");
+  if (!authorized(req, true)) {
+    auto res = Response::error(401, "this server needs a token: Authorization: Bearer <token> or ?token=<token>");
+    res.headers.emplace_back("WWW-Authenticate", "Bearer");
+    return res;
+  }
+  try {
+    run_id = parse_id(params.at("id"));
+    if (!store_.get_run(run_id)) return Response::error(404, "no run " + std::to_string(run_id));
+  } catch (const ApiError& e) {
+    return Response::error(e.status(), e.what(), e.field());
+  }
+  return std::nullopt;
+}
+
+void Api::handle(const Request& req, http::Respond respond) const {
+  // Cross-origin callers on the allow list get CORS headers on every answer.
+  http::Respond answer = respond;
+  if (req.has_origin && cross_origin_allowed(req)) {
+    answer = [respond, origin = req.origin](Response r) {
+      r.headers.emplace_back("Access-Control-Allow-Origin", origin);
+      r.headers.emplace_back("Vary", "Origin");
+      respond(std::move(r));
+    };
+  }
+  if (req.method == "OPTIONS") {  // CORS preflight
+    Response r;
+    r.status = 204;
+    r.content_type.clear();
+    if (req.has_origin && cross_origin_allowed(req)) {
+      r.headers.emplace_back("Access-Control-Allow-Methods", "GET, POST, PATCH, DELETE, OPTIONS");
+      r.headers.emplace_back("Access-Control-Allow-Headers", "Authorization, Content-Type");
+      r.headers.emplace_back("Access-Control-Max-Age", "600");
+    }
+    return answer(std::move(r));
+  }
+  const bool api = req.path == "/api" || req.path.rfind("/api/", 0) == 0;
+  if (!api) {
+    if (req.method != "GET" && req.method != "HEAD") {
+      auto r = Response::error(405, req.method + " is not allowed on static files");
+      r.headers.emplace_back("Allow", "GET, HEAD");
+      return answer(std::move(r));
+    }
+    return answer(static_files_.serve(req.path));
+  }
+  if (is_mutating(req.method)) {
+    if (!origin_allowed(req))
+      return answer(Response::error(403, "origin '" + req.origin + "' is not allowed (see --allow-origin)"));
+    if (!authorized(req, false)) {
+      auto r = Response::error(401, "this server needs a token: send Authorization: Bearer <token>");
+      r.headers.emplace_back("WWW-Authenticate", "Bearer");
+      return answer(std::move(r));
+    }
+  }
+  router_.dispatch(req, std::move(answer));
+}
+
+// ---- system -----------------------------------------------------------------------------------
+
+Response Api::health() const {
+  const auto c = runs_.counts();
+  return Response::json(200, {{"ok", true}, {"queued", c.queued}, {"running", c.running}});
+}
+
+Response Api::version() const {
+  const std::string boost = std::to_string(BOOST_VERSION / 100000) + "." + std::to_string(BOOST_VERSION / 100 % 1000);
+  return Response::json(200, {{"version", PEALAB_VERSION}, {"sqlite", sqlite3_libversion()}, {"boost", boost},
+                              {"schema", db::RunStore::latest_schema_version()}});
+}
+
+Response Api::controllers() const {
+  Json out = Json::array();
+  for (const auto& info : controller_registry()) {
+    Json defaults = Json::object();
+    for (const auto& s : info.schema) defaults[std::string(s.name)] = s.default_value;
+    Json internals = Json::array();
+    for (auto n : info.internal_names) internals.push_back(std::string(n));
+    Json presets = {{"paper", defaults}};
+    out.push_back({{"type", info.type}, {"label", info.label}, {"description", info.description},
+                   {"params", json::to_json(info.schema)}, {"internals", internals}, {"defaults", defaults},
+                   {"presets", presets}});
+  }
+  return Response::json(200, out);
+}
+
+Response Api::plant() const {
+  Json defaults = Json::object();
+  for (const auto& s : PeaStage::schema()) defaults[std::string(s.name)] = s.default_value;
+  return Response::json(200, {{"params", json::to_json(PeaStage::schema())}, {"defaults", defaults}});
+}
+
+Response Api::presets() const {
+  Json out = Json::array();
+  for (const auto& s : paper_scenarios())
+    out.push_back({{"id", s.id}, {"title", s.title}, {"experiment", json::to_json(s.config)}});
+  return Response::json(200, out);
+}
+
+Response Api::openapi() const {
+  Response r;
+  r.body = openapi_text_;
+  return r;
+}
+
+}  // namespace pealab::api

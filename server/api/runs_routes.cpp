@@ -1,0 +1,436 @@
+// The /api/runs handlers, /api/compare, and the JSON views of a run.
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <set>
+
+#include "api/api.hpp"
+#include "control/controller.hpp"
+#include "experiment/experiment.hpp"
+#include "json/json_body.hpp"
+
+namespace pealab::api {
+
+using Json = nlohmann::json;
+using http::Request;
+using http::Response;
+
+namespace {
+
+const std::string* query_value(const Request& req, const std::string& key) {
+  auto it = req.query.find(key);
+  return it == req.query.end() ? nullptr : &it->second;
+}
+
+std::optional<std::int64_t> query_int(const Request& req, const std::string& key, std::int64_t lo, std::int64_t hi) {
+  const std::string* v = query_value(req, key);
+  if (!v || v->empty()) return std::nullopt;
+  std::int64_t x = 0;
+  const auto res = std::from_chars(v->data(), v->data() + v->size(), x);
+  if (res.ec != std::errc() || res.ptr != v->data() + v->size() || x < lo || x > hi)
+    throw ApiError(400, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + *v + "'",
+                   key);
+  return x;
+}
+
+std::optional<double> query_number(const Request& req, const std::string& key) {
+  const std::string* v = query_value(req, key);
+  if (!v || v->empty()) return std::nullopt;
+  double x = 0;
+  const auto res = std::from_chars(v->data(), v->data() + v->size(), x);
+  if (res.ec != std::errc() || res.ptr != v->data() + v->size() || !std::isfinite(x))
+    throw ApiError(400, "expected a finite number (s), got '" + *v + "'", key);
+  return x;
+}
+
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::size_t i = 0;
+  while (i <= s.size()) {
+    const auto j = std::min(s.find(',', i), s.size());
+    std::string item = s.substr(i, j - i);
+    item.erase(0, item.find_first_not_of(' '));
+    item.erase(item.find_last_not_of(' ') + 1);
+    if (!item.empty()) out.push_back(item);
+    i = j + 1;
+  }
+  return out;
+}
+
+Json opt(const std::optional<std::string>& s) { return s ? Json(*s) : Json(nullptr); }
+
+Json parse_stored(const std::optional<std::string>& s) {
+  if (!s) return nullptr;
+  try {
+    return Json::parse(*s);
+  } catch (const Json::exception&) {
+    return nullptr;
+  }
+}
+
+// Channels named by ?channels= (else `fallback`, else all), "t" first and once. Unknown names
+// are a 400, unless `skip_missing` (compare: runs of different controllers record different
+// internals).
+std::vector<std::string> pick_channels(const Request& req, const std::vector<std::string>& available,
+                                       const std::vector<std::string>& fallback = {}, bool skip_missing = false) {
+  std::vector<std::string> asked;
+  if (const std::string* v = query_value(req, "channels"); v && !v->empty()) asked = split_list(*v);
+  else if (!fallback.empty()) asked = fallback;
+  else asked = available;
+  std::vector<std::string> out{"t"};
+  for (const auto& c : asked) {
+    if (c == "t" || std::find(out.begin(), out.end(), c) != out.end()) continue;
+    if (std::find(available.begin(), available.end(), c) == available.end()) {
+      if (skip_missing) continue;
+      std::string list;
+      for (const auto& a : available) list += (list.empty() ? "" : ", ") + a;
+      throw ApiError(400, "unknown channel '" + c + "' (this run records: " + list + ")", "channels");
+    }
+    out.push_back(c);
+  }
+  return out;
+}
+
+runs::Pace take_pace(Json& body) {
+  auto it = body.find("pace");
+  if (it == body.end() || it->is_null()) {
+    if (it != body.end()) body.erase(it);
+    return runs::Pace::kFast;
+  }
+  if (!it->is_string() || (*it != "fast" && *it != "realtime"))
+    throw ApiError(400, "expected \"fast\" or \"realtime\", got " + it->dump(), "pace");
+  const runs::Pace pace = *it == "realtime" ? runs::Pace::kRealtime : runs::Pace::kFast;
+  body.erase(it);
+  return pace;
+}
+
+const std::set<std::string> kStatuses{"queued", "running", "completed", "diverged", "stopped", "failed", "interrupted"};
+
+// The trace JSON of API.md: {"id", "channels", "decimated", "n", "columns"}.
+std::string trace_json(std::optional<std::int64_t> id, const TraceTable& t) {
+  std::string out = "{";
+  if (id) out += "\"id\":" + std::to_string(*id) + ",";
+  out += "\"channels\":[";
+  for (std::size_t i = 0; i < t.names.size(); ++i) {
+    if (i) out.push_back(',');
+    append_json_string(out, t.names[i]);
+  }
+  out += "],\"decimated\":";
+  out += t.decimated ? "true" : "false";
+  out += ",\"n\":" + std::to_string(t.rows()) + ",\"columns\":";
+  append_columns_json(out, t);
+  out.push_back('}');
+  return out;
+}
+
+}  // namespace
+
+// ---- views ------------------------------------------------------------------------------------
+
+std::vector<std::string> Api::channel_names(const db::RunRow& row) const {
+  if (auto stored = store_.channels(row.id); !stored.empty()) {
+    std::vector<std::string> names;
+    for (auto& c : stored) names.push_back(c.name);
+    return names;
+  }
+  if (auto live = runs_.find(row.id); live && live->state() != runs::LiveState::kQueued) return live->channel_names();
+  // Not run yet: what Experiment records for this controller (fixed channels, then internals).
+  std::vector<std::string> names{"t", "xd", "x", "x_true", "u", "e", "d"};
+  static_assert(Experiment::kFixedChannels == 7, "keep this list in step with Experiment's channels");
+  if (const ControllerInfo* info = find_controller(row.controller))
+    for (auto n : info->internal_names) names.emplace_back(n);
+  return names;
+}
+
+Json Api::summary(const db::RunRow& r) const {
+  double progress = 0.0;
+  std::int64_t steps = r.steps_done;
+  if (r.status == "completed") {
+    progress = 1.0;
+  } else if (r.status == "running") {
+    if (auto live = runs_.find(r.id)) steps = live->published();
+    progress = r.total_steps > 0 ? static_cast<double>(steps) / static_cast<double>(r.total_steps) : 0.0;
+  } else if (r.status != "queued" && r.total_steps > 0) {
+    progress = static_cast<double>(steps) / static_cast<double>(r.total_steps);
+  }
+  return {{"id", r.id},
+          {"name", r.name},
+          {"scenario", r.scenario},
+          {"status", r.status},
+          {"controller", r.controller},
+          {"backend", r.backend},
+          {"pace", r.pace},
+          {"created_at", r.created_at},
+          {"started_at", opt(r.started_at)},
+          {"finished_at", opt(r.finished_at)},
+          {"progress", std::clamp(progress, 0.0, 1.0)},
+          {"metrics", parse_stored(r.metrics_json)},
+          {"error", opt(r.error)},
+          {"version", r.version},
+          {"suite_id", r.suite_id ? Json(*r.suite_id) : Json(nullptr)}};
+}
+
+Json Api::detail(const db::RunRow& row, bool with_events) const {
+  Json j = summary(row);
+  j["config"] = parse_stored(row.config_json);
+  j["channels"] = channel_names(row);
+  j["dt"] = row.dt;
+  j["total_steps"] = row.total_steps;
+  std::int64_t samples = row.steps_done;
+  if (row.status == "running")
+    if (auto live = runs_.find(row.id)) samples = live->published();
+  j["samples"] = samples;
+  j["finals"] = parse_stored(row.finals_json);
+  if (with_events) {
+    Json ev = Json::array();
+    for (const auto& e : store_.events(row.id))
+      ev.push_back({{"t", e.t ? Json(*e.t) : Json(nullptr)}, {"kind", e.kind}, {"payload", parse_stored(e.payload_json)},
+                    {"created_at", e.created_at}});
+    j["events"] = std::move(ev);
+  }
+  return j;
+}
+
+TraceTable Api::stored_trace(std::int64_t id, const std::vector<std::string>& names, std::optional<double> from,
+                             std::optional<double> to) const {
+  TraceTable table;
+  auto t = store_.load_channels(id, {"t"});
+  if (t.empty()) return table;
+  const auto [b, e] = time_window(t[0].samples, from, to);
+  table.names.push_back("t");
+  table.columns.emplace_back(t[0].samples.begin() + static_cast<std::ptrdiff_t>(b),
+                             t[0].samples.begin() + static_cast<std::ptrdiff_t>(e));
+  std::vector<std::string> rest(names.begin() + (names.empty() || names[0] != "t" ? 0 : 1), names.end());
+  for (auto& c : store_.load_channels(id, rest, static_cast<std::int64_t>(b), static_cast<std::int64_t>(e))) {
+    table.names.push_back(c.name);
+    table.columns.push_back(std::move(c.samples));
+  }
+  return table;
+}
+
+TraceTable Api::live_rows(const runs::LiveRun& run, const std::vector<std::string>& names, std::size_t begin,
+                          std::size_t end) {
+  TraceTable table;
+  const auto& all = run.channel_names();
+  const auto& cols = run.columns();
+  end = std::min<std::size_t>(end, static_cast<std::size_t>(run.published()));
+  begin = std::min(begin, end);
+  for (const auto& n : names) {
+    const auto it = std::find(all.begin(), all.end(), n);
+    if (it == all.end()) continue;
+    const double* p = cols[static_cast<std::size_t>(it - all.begin())];
+    table.names.push_back(n);
+    table.columns.emplace_back(p + begin, p + end);
+  }
+  return table;
+}
+
+TraceTable Api::window(const db::RunRow& row, const std::vector<std::string>& names, std::optional<double> from,
+                       std::optional<double> to) const {
+  if (db::is_terminal_status(row.status)) {
+    if (store_.channels(row.id).empty())
+      throw ApiError(409, "run " + std::to_string(row.id) + " has no stored trace (it ended " + row.status +
+                              " before recording)");
+    return stored_trace(row.id, names, from, to);
+  }
+  auto live = runs_.find(row.id);
+  if (!live || live->state() == runs::LiveState::kQueued) {
+    if (!live && db::is_terminal_status(store_.get_run(row.id)->status)) return stored_trace(row.id, names, from, to);
+    throw ApiError(409, "run " + std::to_string(row.id) + " is queued: no samples yet");
+  }
+  // Running: what the worker has published so far.
+  const std::size_t n = static_cast<std::size_t>(live->published());
+  const auto& all = live->channel_names();
+  const double* t = live->columns()[static_cast<std::size_t>(std::find(all.begin(), all.end(), "t") - all.begin())];
+  const auto [b, e] = time_window(std::span<const double>(t, n), from, to);
+  return live_rows(*live, names, b, e);
+}
+
+// ---- handlers ---------------------------------------------------------------------------------
+
+Response Api::create_run(const Request& req) const {
+  Json body = json::parse_body(req.body);
+  if (!body.is_object()) throw ApiError(400, "expected an experiment object, got " + std::string(body.type_name()));
+  const runs::Pace pace = take_pace(body);
+  const ExperimentConfig cfg = json::parse_experiment(body, options_.limits);
+  std::int64_t id = 0;
+  try {
+    id = runs_.submit(cfg, pace);
+  } catch (const runs::QueueFull& e) {
+    auto r = Response::error(503, e.what());
+    r.headers.emplace_back("Retry-After", "5");
+    return r;
+  }
+  auto r = Response::json(201, {{"id", id}, {"status", "queued"}});
+  r.headers.emplace_back("Location", "/api/runs/" + std::to_string(id));
+  return r;
+}
+
+Response Api::list_runs(const Request& req) const {
+  db::RunFilter f;
+  if (auto v = query_value(req, "controller")) f.controller = *v;
+  if (auto v = query_value(req, "status"); v && !v->empty()) {
+    if (!kStatuses.count(*v))
+      throw ApiError(400, "unknown status '" + *v + "' (allowed: queued, running, completed, diverged, stopped, failed, interrupted)",
+                     "status");
+    f.status = *v;
+  }
+  if (auto v = query_value(req, "scenario")) f.scenario = *v;
+  if (auto v = query_value(req, "q")) f.q = *v;
+  if (auto v = query_value(req, "sort"); v && !v->empty()) {
+    const std::string key = (*v)[0] == '-' ? v->substr(1) : *v;
+    if (!db::valid_sort_key(key))
+      throw ApiError(400, "unknown sort '" + *v + "' (allowed: created_at, name, e_rms, e_rl, e_max; prefix - for descending)",
+                     "sort");
+    f.sort = *v;
+  }
+  if (auto v = query_int(req, "suite", 1, INT64_MAX)) f.suite_id = *v;
+  f.limit = query_int(req, "limit", 1, 500).value_or(50);
+  f.offset = query_int(req, "offset", 0, INT64_MAX / 2).value_or(0);
+  const auto page = store_.list_runs(f);
+  Json runs = Json::array();
+  for (const auto& r : page.runs) runs.push_back(summary(r));
+  return Response::json(200, {{"total", page.total}, {"runs", std::move(runs)}});
+}
+
+Response Api::get_run(std::int64_t id) const {
+  const auto row = store_.get_run(id);
+  if (!row) throw ApiError(404, "no run " + std::to_string(id));
+  return Response::json(200, detail(*row, true));
+}
+
+Response Api::delete_run(std::int64_t id) const {
+  switch (store_.remove_run(id)) {
+    case db::RemoveResult::kRemoved: {
+      Response r;
+      r.status = 204;
+      r.content_type.clear();
+      return r;
+    }
+    case db::RemoveResult::kNotFound: throw ApiError(404, "no run " + std::to_string(id));
+    case db::RemoveResult::kActive:
+      throw ApiError(409, "run " + std::to_string(id) + " is " + store_.get_run(id)->status + ": stop it first");
+  }
+  throw ApiError(500, "unreachable");
+}
+
+Response Api::stop_run(std::int64_t id) const {
+  switch (runs_.stop(id)) {
+    case runs::RunManager::StopOutcome::kNotFound: throw ApiError(404, "no run " + std::to_string(id));
+    case runs::RunManager::StopOutcome::kAlreadyEnded:
+      throw ApiError(409, "run " + std::to_string(id) + " already ended (" + store_.get_run(id)->status + ")");
+    case runs::RunManager::StopOutcome::kStopping: return Response::json(202, {{"id", id}, {"status", "running"}});
+    case runs::RunManager::StopOutcome::kStopped: return Response::json(202, {{"id", id}, {"status", "stopped"}});
+  }
+  throw ApiError(500, "unreachable");
+}
+
+void Api::patch_params(std::int64_t id, const Request& req, http::Respond respond) const {
+  Json body;
+  try {
+    body = json::parse_body(req.body);
+  } catch (const json::ConfigError& e) {
+    return respond(Response::error(400, e.what(), e.field()));
+  }
+  runs_.set_params(id, body, [respond](runs::ParamResult r) { respond(Response::json(r.status, r.body)); });
+}
+
+Response Api::trace(std::int64_t id, const Request& req) const {
+  const auto row = store_.get_run(id);
+  if (!row) throw ApiError(404, "no run " + std::to_string(id));
+  std::string format = "json";
+  if (auto v = query_value(req, "format"); v && !v->empty()) format = *v;
+  if (format != "json" && format != "csv" && format != "mat" && format != "mat73")
+    throw ApiError(400, "unknown format '" + format + "' (allowed: json, csv, mat, mat73)", "format");
+  const auto names = pick_channels(req, channel_names(*row));
+  const auto from = query_number(req, "from"), to = query_number(req, "to");
+  const auto max_points = query_int(req, "max_points", 2, 100'000'000);
+  TraceTable table = window(*row, names, from, to);
+  if (max_points) decimate(table, static_cast<std::size_t>(*max_points));
+  Response r;
+  const std::string base = "run-" + std::to_string(id);
+  if (format == "json") {
+    r.body = trace_json(id, table);
+  } else if (format == "csv") {
+    r.content_type = "text/csv; charset=utf-8";
+    r.body = to_csv(table);
+    r.headers.emplace_back("Content-Disposition", "attachment; filename=\"" + base + ".csv\"");
+  } else {
+    std::string error;
+    auto bytes = to_mat(table, format == "mat73", error);
+    if (!bytes) throw ApiError(500, "MAT export failed: " + error);
+    r.content_type = "application/x-matlab-data";
+    r.body = std::move(*bytes);
+    r.headers.emplace_back("Content-Disposition", "attachment; filename=\"" + base + ".mat\"");
+  }
+  return r;
+}
+
+Response Api::compare(const Request& req) const {
+  const std::string* ids_text = query_value(req, "ids");
+  if (!ids_text || ids_text->empty()) throw ApiError(400, "give the runs to compare: ids=1,2,3", "ids");
+  std::vector<std::int64_t> ids;
+  for (const auto& s : split_list(*ids_text)) {
+    std::int64_t id = 0;
+    try {
+      id = parse_id(s);
+    } catch (const ApiError&) {
+      throw ApiError(400, "'" + s + "' is not a run id", "ids");
+    }
+    if (std::find(ids.begin(), ids.end(), id) == ids.end()) ids.push_back(id);
+  }
+  if (ids.empty() || ids.size() > options_.max_compare)
+    throw ApiError(400, "compare 1 to " + std::to_string(options_.max_compare) + " runs", "ids");
+  const auto from = query_number(req, "from"), to = query_number(req, "to");
+  const auto max_points = query_int(req, "max_points", 2, 1'000'000).value_or(2000);
+
+  std::vector<db::RunRow> rows;
+  for (auto id : ids) {
+    auto row = store_.get_run(id);
+    if (!row) throw ApiError(404, "no run " + std::to_string(id), "ids");
+    rows.push_back(std::move(*row));
+  }
+  Json runs = Json::array();
+  std::vector<Json> metrics;
+  for (const auto& r : rows) {
+    runs.push_back(detail(r, false));
+    metrics.push_back(parse_stored(r.metrics_json));
+  }
+  // Table 2 layout: one row per metric, one value per run.
+  static const std::pair<const char*, const char*> kMetrics[] = {
+      {"e_rl", "%"}, {"e_rms", "um"}, {"e_max", "um"}, {"u_rms", "V"}, {"du_max", "V"}, {"stroke", "um"}, {"samples", ""}};
+  Json table_rows = Json::array();
+  for (const auto& [name, unit] : kMetrics) {
+    Json values = Json::object();
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const Json& m = metrics[i];
+      values[std::to_string(rows[i].id)] = m.is_object() && m.contains(name) ? m[name] : Json(nullptr);
+    }
+    table_rows.push_back({{"metric", name}, {"unit", unit}, {"values", std::move(values)}});
+  }
+  Json head = {{"runs", std::move(runs)}, {"table", {{"rows", std::move(table_rows)}}}};
+  std::string out = head.dump();
+  out.pop_back();  // reopen the object to append the (large) traces without a DOM
+  out += ",\"traces\":{";
+  bool first = true;
+  for (const auto& r : rows) {
+    if (!first) out.push_back(',');
+    first = false;
+    append_json_string(out, std::to_string(r.id));
+    out.push_back(':');
+    try {
+      const auto names = pick_channels(req, channel_names(r), {"xd", "x", "e", "u"}, true);
+      TraceTable t = window(r, names, from, to);
+      decimate(t, static_cast<std::size_t>(max_points));
+      out += trace_json(std::nullopt, t);
+    } catch (const ApiError&) {  // queued, or ended without a trace
+      out += "null";
+    }
+  }
+  out += "}}";
+  Response res;
+  res.body = std::move(out);
+  return res;
+}
+
+}  // namespace pealab::api

@@ -1,0 +1,185 @@
+#include "api/trace_table.hpp"
+
+#include <matio.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "json/trace_csv.hpp"
+
+namespace pealab::api {
+
+std::pair<std::size_t, std::size_t> time_window(std::span<const double> t, std::optional<double> from,
+                                                std::optional<double> to) {
+  std::size_t b = 0, e = t.size();
+  if (from) b = static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), *from) - t.begin());
+  if (to) e = static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), *to) - t.begin());
+  if (e < b) e = b;
+  return {b, e};
+}
+
+std::vector<std::size_t> minmax_rows(const std::vector<std::span<const double>>& channels, std::size_t n,
+                                     std::size_t max_points) {
+  std::vector<std::size_t> rows;
+  if (max_points == 0 || n <= max_points) {
+    rows.resize(n);
+    for (std::size_t i = 0; i < n; ++i) rows[i] = i;
+    return rows;
+  }
+  const std::size_t c = std::max<std::size_t>(1, channels.size());
+  const std::size_t buckets = std::max<std::size_t>(1, (max_points > 2 ? max_points - 2 : 0) / (2 * c));
+  rows.reserve(2 + 2 * c * buckets);
+  rows.push_back(0);
+  for (std::size_t k = 0; k < buckets; ++k) {
+    const std::size_t b = n * k / buckets, e = n * (k + 1) / buckets;
+    if (b >= e) continue;
+    if (channels.empty()) {  // only t: keep the bucket's ends
+      rows.push_back(b);
+      rows.push_back(e - 1);
+      continue;
+    }
+    for (const auto& ch : channels) {
+      std::size_t lo = b, hi = b;
+      // NaN never wins a comparison, so it is neither min nor max unless the bucket is all NaN.
+      for (std::size_t i = b + 1; i < e; ++i) {
+        if (ch[i] < ch[lo] || std::isnan(ch[lo])) lo = i;
+        if (ch[i] > ch[hi] || std::isnan(ch[hi])) hi = i;
+      }
+      rows.push_back(lo);
+      rows.push_back(hi);
+    }
+  }
+  rows.push_back(n - 1);
+  std::sort(rows.begin(), rows.end());
+  rows.erase(std::unique(rows.begin(), rows.end()), rows.end());
+  return rows;
+}
+
+void keep_rows(TraceTable& table, const std::vector<std::size_t>& rows) {
+  for (auto& col : table.columns) {
+    std::vector<double> kept(rows.size());
+    for (std::size_t i = 0; i < rows.size(); ++i) kept[i] = col[rows[i]];
+    col.swap(kept);
+  }
+  table.decimated = true;
+}
+
+void decimate(TraceTable& table, std::size_t max_points) {
+  const std::size_t n = table.rows();
+  if (max_points == 0 || n <= max_points) return;
+  std::vector<std::span<const double>> channels;
+  for (std::size_t i = 0; i < table.names.size(); ++i)
+    if (table.names[i] != "t") channels.emplace_back(table.columns[i]);
+  keep_rows(table, minmax_rows(channels, n, max_points));
+}
+
+void append_json_number(std::string& out, double v) {
+  if (!std::isfinite(v)) {
+    out += "null";
+    return;
+  }
+  char buf[32];
+  const auto res = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, res.ptr);
+}
+
+void append_json_string(std::string& out, std::string_view s) {
+  out.push_back('"');
+  for (unsigned char c : s) {
+    if (c == '"' || c == '\\') {
+      out.push_back('\\');
+      out.push_back(static_cast<char>(c));
+    } else if (c < 0x20) {
+      static const char* hex = "0123456789abcdef";
+      out += "\\u00";
+      out.push_back(hex[c >> 4]);
+      out.push_back(hex[c & 15]);
+    } else {
+      out.push_back(static_cast<char>(c));
+    }
+  }
+  out.push_back('"');
+}
+
+void append_columns_json(std::string& out, const TraceTable& table) {
+  std::size_t values = 0;
+  for (const auto& c : table.columns) values += c.size();
+  out.reserve(out.size() + values * 20 + 64);
+  out.push_back('{');
+  for (std::size_t i = 0; i < table.names.size(); ++i) {
+    if (i) out.push_back(',');
+    append_json_string(out, table.names[i]);
+    out += ":[";
+    const auto& col = table.columns[i];
+    for (std::size_t k = 0; k < col.size(); ++k) {
+      if (k) out.push_back(',');
+      append_json_number(out, col[k]);
+    }
+    out.push_back(']');
+  }
+  out.push_back('}');
+}
+
+std::string to_csv(const TraceTable& table) {
+  std::ostringstream os;
+  std::vector<std::span<const double>> cols;
+  for (const auto& c : table.columns) cols.emplace_back(c);
+  json::write_csv(os, table.names, cols);
+  return os.str();
+}
+
+namespace {
+// MATLAB variable names: a letter, then letters, digits, underscores; at most 63 characters.
+std::string matlab_name(const std::string& s) {
+  std::string o;
+  for (char c : s) o.push_back(std::isalnum(static_cast<unsigned char>(c)) ? c : '_');
+  if (o.empty() || !std::isalpha(static_cast<unsigned char>(o[0]))) o = "ch_" + o;
+  return o.substr(0, 63);
+}
+}  // namespace
+
+std::optional<std::string> to_mat(const TraceTable& table, bool v73, std::string& error) {
+  // matio writes files only: write a private temporary file, read it back, remove it.
+  std::string path = (std::filesystem::temp_directory_path() / "pealab-mat-XXXXXX").string();
+  const int fd = mkstemp(path.data());
+  if (fd < 0) {
+    error = "cannot create a temporary file";
+    return std::nullopt;
+  }
+  close(fd);
+  struct Remove {
+    std::string p;
+    ~Remove() { std::remove(p.c_str()); }
+  } remove_later{path};
+  mat_t* mat = Mat_CreateVer(path.c_str(), "pealab trace export", v73 ? MAT_FT_MAT73 : MAT_FT_MAT5);
+  if (!mat) {
+    error = v73 ? "this matio cannot write MATLAB v7.3 files" : "matio could not create the file";
+    return std::nullopt;
+  }
+  bool ok = true;
+  for (std::size_t i = 0; i < table.names.size() && ok; ++i) {
+    std::size_t dims[2] = {table.columns[i].size(), 1};
+    // matio does not modify the data it writes; the cast is its C API.
+    matvar_t* var = Mat_VarCreate(matlab_name(table.names[i]).c_str(), MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims,
+                                  const_cast<double*>(table.columns[i].data()), MAT_F_DONT_COPY_DATA);
+    ok = var && Mat_VarWrite(mat, var, MAT_COMPRESSION_NONE) == 0;
+    if (var) Mat_VarFree(var);
+  }
+  Mat_Close(mat);
+  if (!ok) {
+    error = "matio could not write a variable";
+    return std::nullopt;
+  }
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  return bytes.str();
+}
+
+}  // namespace pealab::api

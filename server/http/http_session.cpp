@@ -1,0 +1,167 @@
+#include "http/http_session.hpp"
+
+#include <boost/asio/dispatch.hpp>
+#include <boost/asio/post.hpp>
+#include <boost/beast/websocket/rfc6455.hpp>
+
+#include "api/api.hpp"
+#include "http/fail.hpp"
+#include "http/websocket_session.hpp"
+
+namespace pealab::http {
+
+namespace beast = boost::beast;
+namespace bhttp = boost::beast::http;
+namespace net = boost::asio;
+
+namespace {
+std::string header(const bhttp::request_header<>& h, bhttp::field f) {
+  auto it = h.find(f);
+  return it == h.end() ? std::string() : std::string(it->value());
+}
+}  // namespace
+
+HttpSession::HttpSession(net::ip::tcp::socket&& socket, std::shared_ptr<ServerContext> ctx, ConnectionSlot slot)
+    : stream_(std::move(socket)), ctx_(std::move(ctx)), slot_(std::move(slot)) {}
+
+void HttpSession::run() {
+  net::dispatch(stream_.get_executor(), beast::bind_front_handler(&HttpSession::do_read, shared_from_this()));
+}
+
+void HttpSession::do_read() {
+  parser_.emplace();
+  parser_->header_limit(static_cast<std::uint32_t>(ctx_->limits.max_header));
+  parser_->body_limit(ctx_->limits.max_body);
+  stream_.expires_after(ctx_->limits.read_timeout);
+  bhttp::async_read_header(stream_, buffer_, *parser_,
+                           beast::bind_front_handler(&HttpSession::on_header, shared_from_this()));
+}
+
+void HttpSession::on_header(beast::error_code ec, std::size_t) {
+  if (ec == bhttp::error::end_of_stream) return do_close();
+  started_ = std::chrono::steady_clock::now();
+  if (ec == bhttp::error::body_limit || ec == bhttp::error::header_limit) {
+    method_ = "?";
+    target_ = "?";
+    return send(Response::error(ec == bhttp::error::body_limit ? 413 : 431,
+                                ec == bhttp::error::body_limit
+                                    ? "request body larger than " + std::to_string(ctx_->limits.max_body) + " bytes"
+                                    : "request header too large"),
+                false, false);
+  }
+  if (ec) return fail(*ctx_->log, ec, "read header");
+  const auto& h = parser_->get();
+  method_ = std::string(h.method_string());
+  target_ = std::string(h.target());
+  version_ = h.version();
+  if (const auto len = parser_->content_length(); len && *len > ctx_->limits.max_body)
+    return send(Response::error(413, "request body of " + std::to_string(*len) + " bytes is larger than the limit of " +
+                                         std::to_string(ctx_->limits.max_body) + " bytes"),
+                false, false);
+  if (beast::iequals(header(h, bhttp::field::expect), "100-continue")) {
+    // curl sends this for bodies over 1 KiB and would otherwise wait a second for us.
+    auto cont = std::make_shared<bhttp::response<bhttp::empty_body>>(bhttp::status::continue_, h.version());
+    out_ = cont;
+    stream_.expires_after(ctx_->limits.write_timeout);
+    return bhttp::async_write(stream_, *cont, [self = shared_from_this()](beast::error_code ec2, std::size_t) {
+      if (ec2) return fail(*self->ctx_->log, ec2, "write 100-continue");
+      self->read_body();
+    });
+  }
+  read_body();
+}
+
+void HttpSession::read_body() {
+  stream_.expires_after(ctx_->limits.read_timeout);
+  bhttp::async_read(stream_, buffer_, *parser_, beast::bind_front_handler(&HttpSession::on_read, shared_from_this()));
+}
+
+void HttpSession::on_read(beast::error_code ec, std::size_t) {
+  if (ec == bhttp::error::body_limit)
+    return send(Response::error(413, "request body larger than " + std::to_string(ctx_->limits.max_body) + " bytes"),
+                false, false);
+  if (ec) return fail(*ctx_->log, ec, "read");
+  handle(parser_->release());
+}
+
+void HttpSession::handle(BeastRequest breq) {
+  Request req;
+  req.method = std::string(breq.method_string());
+  req.target = std::string(breq.target());
+  req.authorization = header(breq, bhttp::field::authorization);
+  req.host = header(breq, bhttp::field::host);
+  req.content_type = header(breq, bhttp::field::content_type);
+  req.has_origin = breq.find(bhttp::field::origin) != breq.end();
+  req.origin = header(breq, bhttp::field::origin);
+  req.websocket = beast::websocket::is_upgrade(breq);
+  if (!parse_target(req.target, req.path, req.query))
+    return send(Response::error(400, "malformed request target"), false, false);
+  const bool keep_alive = breq.keep_alive();
+  const bool head = breq.method() == bhttp::verb::head;
+
+  if (req.websocket) {
+    std::int64_t run_id = 0;
+    if (auto refusal = ctx_->api.check_websocket(req, run_id)) return send(std::move(*refusal), false, false);
+    ctx_->log->info("http method=GET path={} status=101 bytes=0 ms={:.2f}", req.path,
+                    std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started_).count());
+    std::make_shared<WebSocketSession>(stream_.release_socket(), ctx_, std::move(slot_), run_id, req.query)
+        ->run(std::move(breq));
+    return;
+  }
+  req.body = std::move(breq.body());
+  // The Api may answer from another thread (live tuning answers after the worker applied it):
+  // come back to this session's strand to write.
+  ctx_->api.handle(req, [self = shared_from_this(), keep_alive, head](Response res) {
+    net::post(self->stream_.get_executor(), [self, res = std::move(res), keep_alive, head]() mutable {
+      self->send(std::move(res), keep_alive, head);
+    });
+  });
+}
+
+void HttpSession::send(Response res, bool keep_alive, bool head) {
+  auto out = std::make_shared<bhttp::response<bhttp::string_body>>(static_cast<bhttp::status>(res.status), version_);
+  out->set(bhttp::field::server, "pealab/" PEALAB_VERSION);
+  if (!res.content_type.empty()) out->set(bhttp::field::content_type, res.content_type);
+  for (auto& [k, v] : res.headers) out->set(k, v);
+  out->keep_alive(keep_alive);
+  const std::size_t bytes = res.body.size();
+  if (head) {
+    out->content_length(bytes);
+  } else {
+    out->body() = std::move(res.body);
+    if (res.status != 204 && res.status != 304) out->prepare_payload();
+  }
+  status_ = res.status;
+  ctx_->log->info("http method={} path={} status={} bytes={} ms={:.2f}", method_, target_, status_, bytes,
+                  std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started_).count());
+  out_ = out;
+  stream_.expires_after(ctx_->limits.write_timeout);
+  bhttp::async_write(stream_, *out,
+                     beast::bind_front_handler(&HttpSession::on_write, shared_from_this(), out->need_eof()));
+}
+
+void HttpSession::on_write(bool close, beast::error_code ec, std::size_t) {
+  out_.reset();
+  if (ec) return fail(*ctx_->log, ec, "write");
+  if (close) return do_close();
+  do_read();
+}
+
+void HttpSession::do_close() {
+  beast::error_code ec;
+  stream_.socket().shutdown(net::ip::tcp::socket::shutdown_send, ec);
+  // Read what the client still sends (e.g. the rest of a refused body) until it closes, so the
+  // kernel does not reset the connection before the client has read our answer.
+  drain_ = std::make_shared<std::array<char, 16384>>();
+  stream_.expires_after(std::chrono::seconds(2));
+  do_drain();
+}
+
+void HttpSession::do_drain() {
+  stream_.async_read_some(net::buffer(*drain_), [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+    self->drained_ += n;
+    if (!ec && self->drained_ < (64u << 20)) self->do_drain();
+  });
+}
+
+}  // namespace pealab::http

@@ -1,0 +1,38 @@
+#include "http/server.hpp"
+
+#include <boost/asio/ip/address.hpp>
+
+#include "http/listener.hpp"
+
+namespace pealab::http {
+
+Server::Server(const api::Api& api, SessionLimits limits, std::shared_ptr<spdlog::logger> log, int threads)
+    : ioc_(std::max(1, threads)),
+      ctx_(std::make_shared<ServerContext>(api, limits, std::move(log))),
+      threads_(std::max(1, threads)) {}
+
+Server::~Server() { stop(); }
+
+boost::asio::ip::tcp::endpoint Server::listen(const std::string& address, unsigned short port) {
+  const auto addr = boost::asio::ip::make_address(address);
+  listener_ = std::make_shared<Listener>(ioc_, boost::asio::ip::tcp::endpoint(addr, port), ctx_);
+  listener_->run();
+  return listener_->local_endpoint();
+}
+
+void Server::start() {
+  for (int i = 0; i < threads_; ++i) pool_.emplace_back([this] { ioc_.run(); });
+}
+
+void Server::stop_accepting() {
+  if (listener_) listener_->stop();
+}
+
+void Server::stop() {
+  ioc_.stop();
+  for (auto& t : pool_)
+    if (t.joinable() && t.get_id() != std::this_thread::get_id()) t.join();
+  pool_.clear();
+}
+
+}  // namespace pealab::http

@@ -1,0 +1,91 @@
+#include "json/json_body.hpp"
+
+#include <string>
+#include <vector>
+
+namespace pealab::json {
+
+namespace {
+
+using nlohmann::json;
+
+// Forwards every SAX event to nlohmann's DOM builder and keeps the path of the current value.
+class PathTrackingSax {
+ public:
+  explicit PathTrackingSax(json& result) : dom_(result, true) {}
+
+  bool null() { return value(dom_.null()); }
+  bool boolean(bool v) { return value(dom_.boolean(v)); }
+  bool number_integer(json::number_integer_t v) { return value(dom_.number_integer(v)); }
+  bool number_unsigned(json::number_unsigned_t v) { return value(dom_.number_unsigned(v)); }
+  bool number_float(json::number_float_t v, const json::string_t& s) { return value(dom_.number_float(v, s)); }
+  bool string(json::string_t& v) { return value(dom_.string(v)); }
+  bool binary(json::binary_t& v) { return value(dom_.binary(v)); }
+  bool start_object(std::size_t n) {
+    frames_.push_back({false, 0, {}, false});
+    return dom_.start_object(n);
+  }
+  bool key(json::string_t& k) {
+    frames_.back().key = k;
+    frames_.back().has_key = true;
+    return dom_.key(k);
+  }
+  bool end_object() {
+    frames_.pop_back();
+    return value(dom_.end_object());
+  }
+  bool start_array(std::size_t n) {
+    frames_.push_back({true, 0, {}, false});
+    return dom_.start_array(n);
+  }
+  bool end_array() {
+    frames_.pop_back();
+    return value(dom_.end_array());
+  }
+  bool parse_error(std::size_t position, const std::string& last_token, const nlohmann::detail::exception& ex) {
+    std::string msg = "invalid JSON at byte " + std::to_string(position) + ": " + ex.what();
+    if (!last_token.empty() && (last_token[0] == 'N' || last_token[0] == 'I' || last_token.rfind("-I", 0) == 0))
+      msg += " (NaN and Infinity are not JSON numbers; send a finite number or leave the field out)";
+    throw ConfigError(path(), msg);
+  }
+
+ private:
+  struct Frame {
+    bool array;
+    std::size_t index;
+    std::string key;
+    bool has_key;
+  };
+
+  bool value(bool ok) {
+    if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
+    return ok;
+  }
+
+  std::string path() const {
+    std::string p;
+    for (const auto& f : frames_) {
+      if (f.array) {
+        p += "[" + std::to_string(f.index) + "]";
+      } else if (f.has_key) {
+        if (!p.empty()) p += ".";
+        p += f.key;
+      }
+    }
+    return p;
+  }
+
+  nlohmann::detail::json_sax_dom_parser<json> dom_;
+  std::vector<Frame> frames_;
+};
+
+}  // namespace
+
+nlohmann::json parse_body(std::string_view text) {
+  json result;
+  PathTrackingSax sax(result);
+  json::sax_parse(text.begin(), text.end(), &sax);
+  return result;
+}
+
+}  // namespace pealab::json

@@ -1,0 +1,15 @@
+#pragma once
+// Parses a request body as JSON and, when it is not valid JSON, says where: the JSON path of the
+// value being read when the syntax broke ("duration" for {"duration": NaN}), so a body written by
+// a script that emits NaN or Infinity gets a 400 naming the field, like any other bad value.
+#include <nlohmann/json.hpp>
+#include <string_view>
+
+#include "json/experiment_json.hpp"
+
+namespace pealab::json {
+
+/// Throws ConfigError(path, "invalid JSON at byte N: ...") on a syntax error.
+nlohmann::json parse_body(std::string_view text);
+
+}  // namespace pealab::json

@@ -1,0 +1,35 @@
+# The lab server part of pealab_server (included from server/CMakeLists.txt): HTTP/WebSocket
+# (Boost.Beast), the REST API, the run manager, request logs (spdlog), MATLAB export (matio).
+find_package(Boost 1.74 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
+
+set(PEALAB_OPENAPI_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/openapi_document.cpp)
+add_custom_command(
+  OUTPUT ${PEALAB_OPENAPI_CPP}
+  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/api/openapi.json -DOUT=${PEALAB_OPENAPI_CPP}
+          -DFUNC=pealab::api::openapi_document -DHEADER=api/openapi.hpp -P ${CMAKE_CURRENT_SOURCE_DIR}/api/embed_text.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/api/openapi.json ${CMAKE_CURRENT_SOURCE_DIR}/api/embed_text.cmake
+  COMMENT "Embedding server/api/openapi.json"
+  VERBATIM)
+
+target_sources(pealab_server PRIVATE
+  json/json_body.cpp
+  http/message.cpp
+  http/router.cpp
+  http/listener.cpp
+  http/http_session.cpp
+  http/websocket_session.cpp
+  http/server.cpp
+  runs/run_manager.cpp
+  api/api.cpp
+  api/runs_routes.cpp
+  api/suites_routes.cpp
+  api/static_files.cpp
+  api/trace_table.cpp
+  ${PEALAB_OPENAPI_CPP}
+)
+target_link_libraries(pealab_server PUBLIC Boost::headers spdlog::spdlog PkgConfig::MATIO)
+# One Asio/Beast configuration for every translation unit.
+target_compile_definitions(pealab_server PUBLIC BOOST_ASIO_NO_DEPRECATED BOOST_BEAST_USE_STD_STRING_VIEW)
