@@ -150,6 +150,22 @@ test('tune a gain during the realtime run: marker on the chart and the event sto
   await shot('live-final', { fullPage: true });
 });
 
+test('live view with 10 s of 5 kHz data in view: frame timing (printed, not asserted)', async () => {
+  const { id } = await A.post('/api/runs', { ...SINE_1HZ('pid_dob'), duration: 10.5, settle: 0.2, metrics: { from: 9.5, to: 10.5 }, pace: 'realtime', name: 'e2e smoothness' });
+  await go(`#/live/${id}`);
+  await page.waitForFunction(() => Number(document.querySelector('#live-charts')?.dataset.points || 0) >= 50000, null, { timeout: 25000 });
+  await page.waitForTimeout(1500); // ~45 frames with the full 10 s window in view
+  const d = await page.locator('#live-charts').evaluate((el) => ({ ...el.dataset }));
+  const series = await page.locator('#live-charts .uplot').count();
+  const line = `live view, 10 s window of 5 kHz (${d.points} samples stored, ${series} charts): render p50 ${d.renderP50} ms, p95 ${d.renderP95} ms per update; ${d.fps} frames/s received; animation-frame interval p95 ${d.rafP95} ms; dropped ${d.dropped}, gaps ${d.gaps}`;
+  log(line);
+  console.log(`# ${line}`);
+  fs.appendFileSync(path.join(OUT, 'timings.txt'), `${line}\n`);
+  await shot('live-10s', { fullPage: false });
+  await A.post(`/api/runs/${id}/stop`).catch(() => {}); // it may have finished already
+  await A.waitFinished(id);
+});
+
 let fastIds = [];
 test('runs table: sorted, filtered, and the selection goes to compare', async () => {
   const ctls = ['open_loop', 'pid_dob', 'olnn_smc'];

@@ -331,9 +331,12 @@ export async function mount(root, route) {
     setPaused(false);
   }
 
-  function loop() {
+  const perf = { render: [], gaps: [], lastRaf: 0 }; // for the e2e figures: render ms, rAF intervals
+  function loop(ts) {
     if (disposed) return;
     raf = requestAnimationFrame(loop);
+    if (perf.lastRaf && ts) { perf.gaps.push(ts - perf.lastRaf); if (perf.gaps.length > 600) perf.gaps.shift(); }
+    perf.lastRaf = ts;
     updateStats();
     const store = state.store;
     const need = state.force || (state.dirty && !state.paused);
@@ -358,7 +361,10 @@ export async function mount(root, route) {
         c.u.setScale('x', { min: lo, max: hi });
       });
     }
-    state.renderMs = 0.8 * state.renderMs + 0.2 * (performance.now() - t0);
+    const took = performance.now() - t0;
+    state.renderMs = 0.8 * state.renderMs + 0.2 * took;
+    perf.render.push(took);
+    if (perf.render.length > 300) perf.render.shift();
     chartsBox.dataset.points = String(store.n);
   }
 
@@ -374,6 +380,11 @@ export async function mount(root, route) {
     stats.dropped.textContent = state.gaps.length ? `${state.dropped} (${state.gaps.length} gap${state.gaps.length > 1 ? 's' : ''})` : String(state.dropped);
     droppedStat.classList.toggle('warn', state.dropped > 0 || state.gaps.length > 0);
     stats.render.textContent = `${state.renderMs.toFixed(1)} ms`;
+    const q = (a, p) => { if (!a.length) return 0; const b = [...a].sort((x, y) => x - y); return b[Math.min(b.length - 1, Math.floor(p * b.length))]; };
+    Object.assign(chartsBox.dataset, {
+      renderP50: q(perf.render, 0.5).toFixed(2), renderP95: q(perf.render, 0.95).toFixed(2),
+      rafP95: q(perf.gaps, 0.95).toFixed(1), fps: stats.rate.textContent, dropped: String(state.dropped), gaps: String(state.gaps.length),
+    });
   }
 
   function setProgress(p) {
