@@ -51,8 +51,8 @@ export async function mount(root, route) {
   const resetBtn = h('button.btn.btn-sm', { type: 'button', disabled: true, on: { click: () => zoomTo(null) } }, 'Reset zoom');
   root.append(h('section.panel',
     h('h2', 'Traces', traceNote, h('span.spacer', { style: { flex: 1 } }), h('span.muted.small.hide-narrow', 'drag to zoom (re-fetches that window) · double-click to reset'), resetBtn),
-    h('div.chart-box', h('div.chart-title', 'Position', h('span.muted', sameRef ? 'x of each run; xd (dashed) is common' : 'x (solid) and xd (dashed) of each run')), posEl),
-    h('div.chart-box', h('div.chart-title', 'Tracking error e', h('span.muted', 'e = x − xd')), errEl)));
+    h('div.chart-box', { role: 'figure', 'aria-label': 'Position of each run against t' }, h('div.chart-title', 'Position', h('span.muted', sameRef ? 'x of each run; xd (dashed) is common' : 'x (solid) and xd (dashed) of each run')), posEl),
+    h('div.chart-box', { role: 'figure', 'aria-label': 'Tracking error of each run against t' }, h('div.chart-title', 'Tracking error e', h('span.muted', 'e = x − xd')), errEl)));
 
   const posSeries = [];
   const errSeries = [];
@@ -121,8 +121,8 @@ export async function mount(root, route) {
   const loopEl = h('div.chart'), fftEl = h('div.chart');
   const loopNote = h('span.muted.small'), fftNote = h('span.muted.small');
   root.append(h('div.grid2',
-    h('section.panel', h('h2', 'Hysteresis loops', loopNote), h('div.chart-box', loopEl)),
-    h('section.panel', h('h2', 'Error spectrum', fftNote), h('div.chart-box', fftEl))));
+    h('section.panel', h('h2', 'Hysteresis loops', loopNote), h('div.chart-box', { role: 'figure', 'aria-label': 'Hysteresis loops: x against xd' }, loopEl)),
+    h('section.panel', h('h2', 'Error spectrum', fftNote), h('div.chart-box', { role: 'figure', 'aria-label': 'Amplitude spectrum of the tracking error' }, fftEl))));
   const cfgBox = h('section.panel', { id: 'compare-configs' });
   root.append(cfgBox);
   renderConfigs(cfgBox, runs, color);

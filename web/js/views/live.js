@@ -289,7 +289,7 @@ export async function mount(root, route) {
     let el = into;
     let box = null;
     if (!into) {
-      box = h('div.chart-box', { dataset: { chart: g.key } },
+      box = h('div.chart-box', { dataset: { chart: g.key }, role: 'figure', 'aria-label': `${g.title}: ${g.series.join(', ')} against t` },
         h('div.chart-title', g.title, g.sub ? h('span.muted', g.sub) : null));
       el = h('div.chart');
       box.append(el);
