@@ -2,11 +2,29 @@
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(CLI11 REQUIRED)
 
+# Tuned presets (`pealab tune` output, committed) are embedded into the binary at configure time.
+file(GLOB PEALAB_TUNED_PRESETS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/presets/tuned/*.json)
+set(PEALAB_TUNED_ENTRIES "")
+foreach(preset ${PEALAB_TUNED_PRESETS})
+  get_filename_component(preset_type ${preset} NAME_WE)
+  file(READ ${preset} preset_text)
+  string(APPEND PEALAB_TUNED_ENTRIES "    {\"${preset_type}\", R\"pealab_json(${preset_text})pealab_json\"},\n")
+endforeach()
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PEALAB_TUNED_PRESETS})
+configure_file(presets/tuned_presets.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/tuned_presets.cpp @ONLY)
+
 add_library(pealab_server STATIC
   json/experiment_json.cpp
   json/trace_csv.cpp
   cli/run_command.cpp
   cli/serve_command.cpp
+  cli/suite_command.cpp
+  cli/tune_command.cpp
+  cli/bench_command.cpp
+  json/suite_json.cpp
+  suite/suite_runner.cpp
+  presets/presets.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/tuned_presets.cpp
 )
 target_include_directories(pealab_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 include(lab_server.cmake)

@@ -9,6 +9,9 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", PEALAB_VERSION);
   pealab::cli::add_run_command(app);
   pealab::cli::add_serve_command(app);
+  pealab::cli::add_suite_command(app);
+  pealab::cli::add_tune_command(app);
+  pealab::cli::add_bench_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,5 +1,7 @@
 #include "control/asmc.hpp"
 
+#include <unsupported/Eigen/MatrixFunctions>
+
 namespace pealab {
 
 namespace {
@@ -29,9 +31,17 @@ std::span<const std::string_view> Asmc::names() noexcept { return kNames; }
 
 void Asmc::on_params_changed() noexcept {
   if (dt_ <= 0.0) return;
-  Eigen::Matrix2d A;
-  A << 0.0, 1.0, -p(kKp), -p(kKv);
-  phi_r_ = expm2(A, dt_);
+  // exp of [[A h, B h, 0], [0, 0, 1], [0, 0, 0]] = [[Phi, G0, G1], ...] (FOH of the forcing).
+  Eigen::Matrix4d E = Eigen::Matrix4d::Zero();
+  E(0, 1) = dt_;
+  E(1, 0) = -p(kKp) * dt_;
+  E(1, 1) = -p(kKv) * dt_;
+  E(1, 2) = dt_;
+  E(2, 3) = 1.0;
+  const Eigen::Matrix4d X = E.exp();
+  phi_n_ = X.topLeftCorner<2, 2>();
+  g0_ = X.block<2, 1>(0, 2);
+  g1_ = X.block<2, 1>(0, 3);
   vel_.configure(tau_from_hz(p(kVBandwidth)), dt_);
 }
 
@@ -40,22 +50,25 @@ void Asmc::reset(double dt, double) {
   on_params_changed();
   first_ = true;
   k_s_hat_ = p(kKs);
-  er_.setZero();
+  zn_.setZero();
+  f_prev_ = 0.0;
   internals_.fill(0.0);
 }
 
 double Asmc::step(const Measurement& y, const Setpoint& r) noexcept {
   const Eigen::Matrix<double, 1, 1> yv(y.x);
+  const double f = r.xd_ddot + p(kKv) * r.xd_dot + p(kKp) * r.xd;  // forcing of the nominal loop
   if (first_) {
     vel_.reset(yv);
-    er_ << r.xd - y.x, r.xd_dot;  // x_n starts where the stage rests
+    zn_ << y.x, 0.0;  // x_n starts where the stage rests
     first_ = false;
   } else {
     vel_.step_foh(yv);
-    er_ = phi_r_ * er_;  // e_r'' + k_v e_r' + k_p e_r = 0, exact
+    zn_ = phi_n_ * zn_ + g0_ * f_prev_ + g1_ * (f - f_prev_);
   }
-  const double x_n = r.xd - er_[0], xn_dot = r.xd_dot - er_[1];
-  const double xn_ddot = r.xd_ddot + p(kKv) * er_[1] + p(kKp) * er_[0];
+  f_prev_ = f;
+  const double x_n = zn_[0], xn_dot = zn_[1];
+  const double xn_ddot = f - p(kKv) * xn_dot - p(kKp) * x_n;
   const double u_n = p(kMN) * xn_ddot + p(kBN) * xn_dot + p(kKN) * x_n;
 
   const double v = vel_.derivative()[0];
@@ -69,7 +82,7 @@ double Asmc::step(const Measurement& y, const Setpoint& r) noexcept {
   if (std::abs(sigma2) > p(kEpsilon)) k_s_hat_ += dt_ * p(kKsRate) * std::abs(sigma2);
 
   internals_ = {x_n, e_p, sigma2, k_s_hat_, u_n, v};
-  return std::isfinite(k_s_hat_) && std::isfinite(er_[0]) ? u : NAN;
+  return std::isfinite(k_s_hat_) && std::isfinite(zn_[0]) ? u : NAN;
 }
 
 }  // namespace pealab

@@ -7,8 +7,11 @@ namespace pealab {
 /// Adaptive sliding mode control with a nominal-model servo (paper Section 5.1.2, eq. (47)).
 /// Nominal model Gn: m_n x_n'' + b_n x_n' + k_n x_n = u_n, driven by the computed-torque servo
 ///   u_n = m_n (xd'' + k_v e_r' + k_p e_r) + b_n x_n' + k_n x_n,   e_r = xd - x_n,
-/// so the nominal loop is e_r'' + k_v e_r' + k_p e_r = 0 exactly; we integrate that exactly
-/// (closed-form 2x2 e^{Ah}) and record u_n. x_n starts at the first measured position, at rest.
+/// so the nominal loop is x_n'' = xd'' + k_v (xd' - x_n') + k_p (xd - x_n) whatever m_n, b_n, k_n
+/// are (they cancel; they only shape the recorded u_n). We integrate that loop exactly for a
+/// forcing xd'' + k_v xd' + k_p xd linear between samples (FOH, augmented e^{Ah} in set-up), so
+/// x_n stays continuous even for a step reference. x_n starts at the first measured position,
+/// at rest.
 /// The stage input is the bracket of eq. (47), with e_p = x - x_n, sigma2 = e_p' + lambda2 e_p:
 ///   u = (1/a_hat) [m_hat x_n'' - m_hat lambda2 e_p' + b_hat x' + k_hat x - e_p - k_c sigma2
 ///                  - k_s sat(sigma2/epsilon)]
@@ -39,8 +42,10 @@ class Asmc final : public Controller {
  private:
   double dt_ = 0.0, k_s_hat_ = 0.0;
   bool first_ = true;
-  Eigen::Matrix2d phi_r_ = Eigen::Matrix2d::Identity();  // e^{A_r h}, nominal error dynamics
-  Eigen::Vector2d er_ = Eigen::Vector2d::Zero();          // e_r, e_r'
+  Eigen::Matrix2d phi_n_ = Eigen::Matrix2d::Identity();  // nominal loop: e^{A h}
+  Eigen::Vector2d g0_ = Eigen::Vector2d::Zero(), g1_ = Eigen::Vector2d::Zero();  // FOH input columns
+  Eigen::Vector2d zn_ = Eigen::Vector2d::Zero();  // x_n, x_n'
+  double f_prev_ = 0.0;                           // forcing at the last sample
   LowPass2<1> vel_;
   std::array<double, kInternalCount> internals_{};
 };

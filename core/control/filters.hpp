@@ -60,6 +60,13 @@ class LowPass2 {
     in_ = in;
   }
 
+  /// Discretisation coefficients (shared by filters that run many channels their own way).
+  struct Coefficients {
+    Eigen::Matrix2d phi;
+    Eigen::Vector2d g0, g1;
+  };
+  Coefficients coefficients() const noexcept { return {phi_, g0_, g1_}; }
+
   /// Q2 in.
   const Vec& value() const noexcept { return p_; }
   /// s Q2 in.

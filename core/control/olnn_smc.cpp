@@ -23,6 +23,8 @@ constexpr std::array<ParamSpec, OlnnSmc::kParamCount> kSchema{{
     {"v_bandwidth_hz", "Hz", 1000.0, 1.0, 2500.0, "velocity estimate s/(s/(2 pi f)+1)^2 x for e'"},
     {"u_min", "V", 0.0, -1000.0, 1000.0, "actuator range low end (the network learns the saturated input)"},
     {"u_max", "V", 10.0, -1000.0, 1000.0, "actuator range high end"},
+    {"accel_scale", "-", 1.0, 1e-9, 1e3,
+     "unit of xdd in Psi (Psi_0 = accel_scale xdd_f; 1 = um/s^2): sets c_hat's learning rate against W_hat's"},
 }};
 constexpr std::array<std::string_view, OlnnSmc::kInternalCount> kNames{
     "u_nn",    "u_smc",   "k_s_hat", "c_hat",   "w_hat_1", "w_hat_2", "w_hat_3", "w_hat_4",
@@ -34,7 +36,7 @@ std::span<const std::string_view> OlnnSmc::names() noexcept { return kNames; }
 
 void OlnnSmc::on_params_changed() noexcept {
   if (dt_ <= 0.0) return;
-  nn_.configure(p(kGamma), p(kMu), p(kNu), p(kRho), dt_);
+  nn_.configure(p(kGamma), p(kMu), p(kNu), p(kRho), dt_, p(kAccelScale));
   vel_.configure(tau_from_hz(p(kVBandwidth)), dt_);
 }
 

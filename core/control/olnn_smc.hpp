@@ -17,7 +17,7 @@ class OlnnSmc final : public Controller {
  public:
   enum Param : std::size_t {
     kGamma, kMu, kNu, kRho, kLambda, kKSigma, kKAlpha, kAlpha, kDelta,
-    kCHat0, kKs0, kVBandwidth, kUMin, kUMax, kParamCount
+    kCHat0, kKs0, kVBandwidth, kUMin, kUMax, kAccelScale, kParamCount
   };
   enum Internal : std::size_t {
     kUNn, kUSmc, kKsHat, kCHat, kWHat1, kSigma = kWHat1 + 8, kUHat, kUF, kInternalCount

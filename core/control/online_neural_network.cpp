@@ -3,16 +3,28 @@
 namespace pealab {
 
 OnlineNeuralNetwork::Basis OnlineNeuralNetwork::basis(double x) noexcept {
+  // Built from pairs so the result is stored as whole SIMD pairs (no scalar stores that later
+  // vector loads would have to wait for).
   const double e1 = std::exp(-0.1 * x), e2 = e1 * e1, e5 = e2 * e2 * e1, e10 = e5 * e5;
-  const double p1 = 1.0 / (1.0 + e1), p2 = 1.0 / (1.0 + e2), p3 = 1.0 / (1.0 + e5), p4 = 1.0 / (1.0 + e10);
+  const Eigen::Array2d p12 = 1.0 / (1.0 + Eigen::Array2d(e1, e2));
+  const Eigen::Array2d p34 = 1.0 / (1.0 + Eigen::Array2d(e5, e10));
   Basis b;
-  b << p1, p2, p3, p4, p1 * p1, p2 * p2, p1 * p2, p3 * p4;
+  b.segment<2>(0) = p12.matrix();
+  b.segment<2>(2) = p34.matrix();
+  b.segment<2>(4) = (p12 * p12).matrix();
+  b.segment<2>(6) = (Eigen::Array2d(p12[0], p34[0]) * Eigen::Array2d(p12[1], p34[1])).matrix();
   return b;
 }
 
-void OnlineNeuralNetwork::configure(double gamma, double mu, double nu, double rho, double h) noexcept {
-  xf_.configure(gamma, h);
-  uf_.configure(gamma, h);
+void OnlineNeuralNetwork::configure(double gamma, double mu, double nu, double rho, double h,
+                                    double accel_scale) noexcept {
+  scale_ = accel_scale;
+  LowPass2<1> q;  // the coefficients of Q^2 = 1/(gamma s + 1)^2 (FOH and ZOH)
+  q.configure(gamma, h);
+  const auto& c = q.coefficients();
+  f00_ = c.phi(0, 0), f01_ = c.phi(0, 1), f10_ = c.phi(1, 0), f11_ = c.phi(1, 1);
+  g00_ = c.g0[0], g10_ = c.g0[1], g01_ = c.g1[0], g11_ = c.g1[1];
+  tau_ = gamma;
   decay_ = std::exp(-mu * h);
   nu_ = nu;
   rho_h_ = rho * h;
@@ -20,29 +32,59 @@ void OnlineNeuralNetwork::configure(double gamma, double mu, double nu, double r
 
 void OnlineNeuralNetwork::reset(double x0, double u0, double c0) noexcept {
   phi_ = basis(x0);
-  In in;
-  in << x0, phi_;
-  xf_.reset(in);
-  uf_.reset(Eigen::Matrix<double, 1, 1>(u0));
+  pp_ = lastp_ = phi_;
+  qp_.setZero();
+  px_ = lastx_ = x0;
+  qx_ = 0.0;
+  pu_ = u0;
+  qu_ = 0.0;
   M_.setZero();
   N_.setZero();
-  theta_[0] = c0;
-  theta_.tail<kNeurons>() = (u0 / phi_.squaredNorm()) * phi_;
-  psi_ << 0.0, phi_;
+  theta_.setZero();
+  theta_.head<kNeurons>() = (u0 / phi_.squaredNorm()) * phi_;
+  theta_[kC] = c0 / scale_;
+  psi_.setZero();
+  psi_.head<kNeurons>() = phi_;
+}
+
+OnlineNeuralNetwork::Mat OnlineNeuralNetwork::M() const noexcept {
+  // Reorder [Phi; c] -> [c; Phi].
+  Eigen::Matrix<int, kDim, 1> idx;
+  idx << kC, 0, 1, 2, 3, 4, 5, 6, 7;
+  Mat m;
+  for (int i = 0; i < kDim; ++i)
+    for (int j = 0; j < kDim; ++j) m(i, j) = M_(idx[i], idx[j]);
+  return m;
 }
 
 void OnlineNeuralNetwork::step(double x, double u_prev) noexcept {
   phi_ = basis(x);
-  In in;
-  in << x, phi_;
-  xf_.step_foh(in);
-  uf_.step_zoh(Eigen::Matrix<double, 1, 1>(u_prev));
-  psi_[0] = xf_.second_derivative()[0];           // s^2 Q^2 x, eq. (9)
-  psi_.tail<kNeurons>() = xf_.value().tail<kNeurons>();  // Q^2 Phi(x)
+  // Q^2 on the basis channels and x (FOH), and on u (ZOH, held over the sample just ended).
+  const Basis dp = phi_ - lastp_;
+  const Basis pp = f00_ * pp_ + f01_ * qp_ + g00_ * lastp_ + g01_ * dp;
+  qp_ = f10_ * pp_ + f11_ * qp_ + g10_ * lastp_ + g11_ * dp;
+  pp_ = pp;
+  lastp_ = phi_;
+  const double dx = x - lastx_;
+  const double px = f00_ * px_ + f01_ * qx_ + g00_ * lastx_ + g01_ * dx;
+  qx_ = f10_ * px_ + f11_ * qx_ + g10_ * lastx_ + g11_ * dx;
+  px_ = px;
+  lastx_ = x;
+  const double pu = f00_ * pu_ + f01_ * qu_ + g00_ * u_prev;
+  qu_ = f10_ * pu_ + f11_ * qu_ + g10_ * u_prev;
+  pu_ = pu;
+
+  psi_.head<kNeurons>() = pp_;                                               // Q^2 Phi(x)
+  psi_.tail<2>() = Eigen::Vector2d(scale_ * (x - px_ - 2.0 * tau_ * qx_) / (tau_ * tau_), 0.0);  // s^2 Q^2 x, eq. (9)
   const double w = (1.0 - decay_) / (nu_ + psi_.squaredNorm());
-  M_ = decay_ * M_ + (w * psi_) * psi_.transpose();        // eq. (10)
-  N_ = decay_ * N_ + (w * uf_.value()[0]) * psi_;           // eq. (11)
-  theta_ += rho_h_ * (N_ - M_ * theta_);                     // eqs. (15), (17)
+  // One pass over M: eq. (10) column by column, accumulating M_k Theta_{k-1} for eq. (15).
+  Pad mt = Pad::Zero();
+  for (int j = 0; j < kDim; ++j) {
+    M_.col(j) = decay_ * M_.col(j) + (w * psi_[j]) * psi_;
+    mt += theta_[j] * M_.col(j);
+  }
+  N_ = decay_ * N_ + (w * pu_) * psi_;       // eq. (11)
+  theta_ += rho_h_ * (N_ - mt);              // eqs. (15), (17)
 }
 
 }  // namespace pealab

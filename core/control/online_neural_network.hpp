@@ -32,8 +32,11 @@ class OnlineNeuralNetwork {
   /// phi1 phi2, phi3 phi4 (x in um). One exp: exp(-0.2x) = e^2, exp(-0.5x) = e^5, exp(-x) = e^10.
   static Basis basis(double x) noexcept;
 
-  /// gamma (s), mu (1/s), nu (-), rho (1/s), sample time h (s). Real-time safe.
-  void configure(double gamma, double mu, double nu, double rho, double h) noexcept;
+  /// gamma (s), mu (1/s), nu (-), rho (1/s), sample time h (s). `accel_scale` is the unit of
+  /// xdd in Psi: Psi_0 = accel_scale * xdd_f (1: um/s^2, the units Table 1 is read in). The
+  /// normalisation nu + Psi^T Psi is not unit-invariant, so this unit sets how fast c_hat learns
+  /// relative to W_hat; c_hat() is always reported in V s^2/um. Real-time safe.
+  void configure(double gamma, double mu, double nu, double rho, double h, double accel_scale = 1.0) noexcept;
   /// Starts at rest at position x0 under the held input u0: filters at rest, M = N = 0 (eqs.
   /// (10)-(11)), c_hat = c0 and W_hat the minimum-norm weights with -W_hat Phi(x0) = u0, so a
   /// controller built on the network starts bumpless.
@@ -42,27 +45,42 @@ class OnlineNeuralNetwork {
   void step(double x, double u_prev) noexcept;
 
   /// Theta_hat = [c_hat, -W_hat].
-  const Vec& theta() const noexcept { return theta_; }
-  double c_hat() const noexcept { return theta_[0]; }
+  Vec theta() const noexcept {
+    Vec v;
+    v << theta_[kC], theta_.head<kNeurons>();
+    return v;
+  }  // in the units of Psi (theta_0 = c_hat / accel_scale)
+  double c_hat() const noexcept { return theta_[kC] * scale_; }
   /// W_hat_i, i = 0..7.
-  double w_hat(int i) const noexcept { return -theta_[i + 1]; }
+  double w_hat(int i) const noexcept { return -theta_[i]; }
   /// u_nn = -W_hat Phi(x) at the last position (eq. (44)).
-  double u_nn() const noexcept { return theta_.tail<kNeurons>().dot(phi_); }
+  double u_nn() const noexcept { return theta_.head<kNeurons>().dot(phi_); }
   /// Estimated filtered input u_hat = Theta_hat Psi (Section 5.1.3) and the filtered input u_f.
   double u_hat() const noexcept { return theta_.dot(psi_); }
-  double u_f() const noexcept { return uf_.value()[0]; }
-  const Vec& psi() const noexcept { return psi_; }
-  const Mat& M() const noexcept { return M_; }
+  double u_f() const noexcept { return pu_; }
+  /// Psi = [xdd_f; Phi_f].
+  Vec psi() const noexcept {
+    Vec v;
+    v << psi_[kC], psi_.head<kNeurons>();
+    return v;
+  }
+  /// M in the order of Psi.
+  Mat M() const noexcept;
   const Basis& phi() const noexcept { return phi_; }
   bool finite() const noexcept { return std::isfinite(theta_.sum()); }
 
  private:
-  using In = Eigen::Matrix<double, kDim, 1>;  // channel 0: x, 1..8: Phi(x)
-  LowPass2<kDim> xf_;
-  LowPass2<1> uf_;
-  double decay_ = 1.0, nu_ = 0.1, rho_h_ = 0.0;
-  Mat M_ = Mat::Zero();
-  Vec N_ = Vec::Zero(), theta_ = Vec::Zero(), psi_ = Vec::Zero();
+  // Internal layout [Phi_f (8); xdd_f; 0]: padded to 10 so every column of M is five aligned
+  // SIMD pairs and the 8 basis channels stay aligned (the public order is [xdd_f; Phi_f]).
+  static constexpr int kPad = kDim + 1, kC = kNeurons;
+  using Pad = Eigen::Matrix<double, kPad, 1>;
+  double decay_ = 1.0, nu_ = 0.1, rho_h_ = 0.0, tau_ = 1.0, scale_ = 1.0;
+  double f00_ = 1.0, f01_ = 0.0, f10_ = 0.0, f11_ = 1.0, g00_ = 0.0, g01_ = 0.0, g10_ = 0.0, g11_ = 0.0;
+  // Q^2 filter states (value p, derivative q) and last inputs: basis channels, x, u.
+  Basis pp_ = Basis::Zero(), qp_ = Basis::Zero(), lastp_ = Basis::Zero();
+  double px_ = 0.0, qx_ = 0.0, lastx_ = 0.0, pu_ = 0.0, qu_ = 0.0;
+  Eigen::Matrix<double, kPad, kDim> M_ = Eigen::Matrix<double, kPad, kDim>::Zero();
+  Pad N_ = Pad::Zero(), theta_ = Pad::Zero(), psi_ = Pad::Zero();
   Basis phi_ = Basis::Zero();
 };
 

@@ -6,6 +6,12 @@ namespace pealab::cli {
 
 void add_run_command(CLI::App& app);
 void add_serve_command(CLI::App& app);
+void add_suite_command(CLI::App& app);
+void add_tune_command(CLI::App& app);
+void add_bench_command(CLI::App& app);
+
+/// Evaluations `pealab tune` spends by default (the committed presets use this budget).
+inline constexpr int kDefaultTuneBudget = 600;
 
 /// Exit code for a bad config or bad arguments.
 inline constexpr int kExitBadInput = 2;

@@ -1,0 +1,265 @@
+#include "experiment/tuning.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numeric>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+#include "common/param_schema.hpp"
+#include "experiment/paper_scenarios.hpp"
+#include "plant/pea_stage.hpp"
+
+namespace pealab {
+
+namespace {
+// Ranges: wide enough to hold every sensible gain of these loops on a stage with
+// a ~ 3e4 um/(V s^2) at 5 kHz, bounded where a gain beyond would be unstable for sure.
+constexpr std::array<TuneDim, 5> kPidDob{{
+    {"kp", 1e-3, 100.0, true},
+    {"ki", 1.0, 1e6, true},
+    {"kd", 1e-7, 0.1, true},
+    {"q_bandwidth_hz", 10.0, 1000.0, true},
+    {"v_bandwidth_hz", 50.0, 2500.0, true},
+}};
+constexpr std::array<TuneDim, 8> kAsmc{{
+    {"k_p", 1.0, 1e7, true},
+    {"k_v", 0.1, 1e4, true},
+    {"lambda2", 1.0, 1e4, true},
+    {"k_c", 1e-2, 1e5, true},
+    {"k_s", 1e-3, 1e5, true},
+    {"epsilon", 1e-3, 1e4, true},
+    {"k_s_rate", 1e-3, 1e6, true},
+    {"v_bandwidth_hz", 50.0, 2500.0, true},
+}};
+constexpr std::array<TuneDim, 13> kOlnnSmc{{
+    {"gamma", 1.0 / (2.0 * 3.14159265358979323846 * 2000.0), 1.0 / (2.0 * 3.14159265358979323846 * 10.0), true},
+    {"mu", 1e-2, 100.0, true},
+    {"nu", 1e-3, 1e3, true},
+    {"rho", 1.0, 9000.0, true},  // Euler stability of eq. (17): rho dt < 2
+    {"lambda", 0.1, 1e4, true},
+    {"k_sigma", 1e-5, 0.2, true},
+    {"k_alpha", 0.0, 1.0, false},
+    {"alpha", 1e-4, 1e3, true},
+    {"delta", 1e-4, 0.1, true},
+    {"c_hat0", 0.0, 1e-4, false},
+    {"k_s0", 1e-5, 1.0, true},
+    {"v_bandwidth_hz", 50.0, 2500.0, true},
+    {"accel_scale", 1e-4, 1.0, true},
+}};
+
+constexpr double kDivergedCost = 4.0;
+
+// Uniform [0, 1) from the raw 64-bit engine output: identical on every platform.
+double uniform(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
+
+struct Space {
+  std::string_view type;
+  std::span<const TuneDim> dims;
+  std::vector<std::size_t> index;  // schema index of each dim
+  std::vector<double> base;        // Table 1 defaults
+
+  std::vector<double> to_params(const std::vector<double>& z) const {
+    std::vector<double> p = base;
+    for (std::size_t i = 0; i < dims.size(); ++i) {
+      const auto& d = dims[i];
+      const double zi = std::clamp(z[i], 0.0, 1.0);
+      p[index[i]] = d.log ? std::exp(std::log(d.lo) + zi * (std::log(d.hi) - std::log(d.lo))) : d.lo + zi * (d.hi - d.lo);
+    }
+    return p;
+  }
+  std::vector<double> to_unit(const std::vector<double>& p) const {
+    std::vector<double> z(dims.size());
+    for (std::size_t i = 0; i < dims.size(); ++i) {
+      const auto& d = dims[i];
+      const double v = std::clamp(p[index[i]], d.lo, d.hi);
+      z[i] = d.log ? (std::log(v) - std::log(d.lo)) / (std::log(d.hi) - std::log(d.lo)) : (v - d.lo) / (d.hi - d.lo);
+    }
+    return z;
+  }
+};
+}  // namespace
+
+std::span<const TuneDim> tuning_space(std::string_view type) noexcept {
+  if (type == "pid_dob") return kPidDob;
+  if (type == "asmc") return kAsmc;
+  if (type == "olnn_smc") return kOlnnSmc;
+  return {};
+}
+
+std::vector<ExperimentConfig> tuning_runs(std::string_view type, std::span<const double> params) {
+  std::vector<ExperimentConfig> v;
+  for (auto& s : paper_scenarios()) {
+    if (s.id.rfind("sine_", 0) != 0) continue;
+    s.config.controller.type = std::string(type);
+    s.config.controller.params.assign(params.begin(), params.end());
+    v.push_back(std::move(s.config));
+  }
+  return v;
+}
+
+double run_cost(const Experiment& exp) noexcept {
+  if (exp.status() != RunStatus::kCompleted) return kDivergedCost;
+  const Metrics m = exp.metrics();
+  if (!(m.e_rms >= 0.0) || !std::isfinite(m.e_rms)) return kDivergedCost;
+  const auto& c = exp.config();
+  const double lo = c.backend.plant[PeaStage::kUMin], hi = c.backend.plant[PeaStage::kUMax];
+  const double tol = 1e-9 * (hi - lo);
+  const auto t = exp.trace().channel(0), u = exp.trace().channel(4);
+  std::size_t n = 0, sat = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    if (t[i] < c.metrics.from || t[i] >= c.metrics.to) continue;
+    ++n;
+    if (u[i] <= lo + tol || u[i] >= hi - tol) ++sat;
+  }
+  const double sat_share = n ? static_cast<double>(sat) / static_cast<double>(n) : 0.0;
+  return std::log10(std::max(m.e_rms, 1e-7)) + 2.0 * sat_share;
+}
+
+double tuning_cost(std::string_view type, std::span<const double> params) {
+  double sum = 0.0;
+  const auto runs = tuning_runs(type, params);
+  for (const auto& cfg : runs) {
+    Experiment exp(cfg);
+    exp.run();
+    sum += run_cost(exp);
+  }
+  return sum / static_cast<double>(runs.size());
+}
+
+TuneResult tune(std::string_view type, int budget, std::uint64_t seed, const BatchCost& cost) {
+  const auto dims = tuning_space(type);
+  const ControllerInfo* info = find_controller(type);
+  if (dims.empty() || !info) throw std::invalid_argument("no tuning space for controller '" + std::string(type) + "'");
+  if (budget < 2) throw std::invalid_argument("budget must be at least 2");
+  Space sp{type, dims, {}, default_params(*info)};
+  for (const auto& d : dims) {
+    const auto idx = find_param(info->schema, d.name);
+    if (!idx) throw std::logic_error("tuning space names an unknown parameter");
+    sp.index.push_back(*idx);
+  }
+  const std::size_t D = dims.size();
+  std::mt19937_64 rng(seed);
+  int used = 0;
+  TuneResult res;
+  std::vector<double> best_z;
+  double best = INFINITY;
+  auto eval = [&](const std::vector<std::vector<double>>& zs) {
+    std::vector<std::vector<double>> ps;
+    for (const auto& z : zs) ps.push_back(sp.to_params(z));
+    auto c = cost(ps);
+    for (std::size_t i = 0; i < zs.size(); ++i) {
+      if (!std::isfinite(c[i])) c[i] = kDivergedCost;
+      if (c[i] < best) {  // ties keep the earlier candidate: order-independent of threads
+        best = c[i];
+        best_z = zs[i];
+      }
+    }
+    used += static_cast<int>(zs.size());
+    return c;
+  };
+
+  // Phase 1: random search, Table 1 first.
+  const int n_random = std::max(1, budget / 2);
+  {
+    std::vector<std::vector<double>> zs{sp.to_unit(sp.base)};
+    for (int i = 1; i < n_random; ++i) {
+      std::vector<double> z(D);
+      for (auto& v : z) v = uniform(rng);
+      zs.push_back(std::move(z));
+    }
+    const auto c = eval(zs);
+    res.paper_cost = c[0];
+  }
+
+  // Phase 2: Nelder-Mead (coefficients 1, 2, 1/2, 1/2) in the unit box, clamped at its faces.
+  double step = 0.1;
+  auto clamp01 = [](std::vector<double> z) {
+    for (auto& v : z) v = std::clamp(v, 0.0, 1.0);
+    return z;
+  };
+  while (budget - used >= 2) {
+    std::vector<std::vector<double>> simplex{best_z};
+    for (std::size_t i = 0; i < D && static_cast<int>(simplex.size()) <= budget - used - 1; ++i) {
+      auto z = best_z;
+      z[i] += z[i] + step <= 1.0 ? step : -step;
+      simplex.push_back(z);
+    }
+    if (simplex.size() < D + 1) break;
+    std::vector<double> f(D + 1);
+    f[0] = best;
+    {
+      std::vector<std::vector<double>> rest(simplex.begin() + 1, simplex.end());
+      const auto c = eval(rest);
+      std::copy(c.begin(), c.end(), f.begin() + 1);
+    }
+    bool collapsed = false;
+    while (budget - used >= 1 && !collapsed) {
+      std::vector<std::size_t> ord(D + 1);
+      std::iota(ord.begin(), ord.end(), 0);
+      std::stable_sort(ord.begin(), ord.end(), [&](std::size_t a, std::size_t b) { return f[a] < f[b]; });
+      const std::size_t ib = ord[0], iw = ord[D], is = ord[D - 1];
+      double size = 0.0;
+      for (std::size_t k = 0; k <= D; ++k)
+        for (std::size_t i = 0; i < D; ++i) size = std::max(size, std::abs(simplex[k][i] - simplex[ib][i]));
+      if (size < 1e-3) { collapsed = true; break; }
+      std::vector<double> cen(D, 0.0);
+      for (std::size_t k = 0; k <= D; ++k)
+        if (k != iw)
+          for (std::size_t i = 0; i < D; ++i) cen[i] += simplex[k][i] / static_cast<double>(D);
+      auto along = [&](double coef) {
+        std::vector<double> z(D);
+        for (std::size_t i = 0; i < D; ++i) z[i] = cen[i] + coef * (simplex[iw][i] - cen[i]);
+        return clamp01(z);
+      };
+      const auto zr = along(-1.0);
+      const double fr = eval({zr})[0];
+      if (fr < f[ib]) {
+        if (budget - used >= 1) {
+          const auto ze = along(-2.0);
+          const double fe = eval({ze})[0];
+          if (fe < fr) { simplex[iw] = ze; f[iw] = fe; } else { simplex[iw] = zr; f[iw] = fr; }
+        } else { simplex[iw] = zr; f[iw] = fr; }
+      } else if (fr < f[is]) {
+        simplex[iw] = zr; f[iw] = fr;
+      } else {
+        if (budget - used < 1) break;
+        const bool outside = fr < f[iw];
+        const auto zc = along(outside ? -0.5 : 0.5);
+        const double fc = eval({zc})[0];
+        if (fc < (outside ? fr : f[iw])) {
+          simplex[iw] = zc; f[iw] = fc;
+        } else {  // shrink towards the best
+          std::vector<std::vector<double>> zs;
+          std::vector<std::size_t> which;
+          for (std::size_t k = 0; k <= D && static_cast<int>(zs.size()) < budget - used; ++k) {
+            if (k == ib) continue;
+            std::vector<double> z(D);
+            for (std::size_t i = 0; i < D; ++i) z[i] = simplex[ib][i] + 0.5 * (simplex[k][i] - simplex[ib][i]);
+            zs.push_back(z);
+            which.push_back(k);
+          }
+          if (zs.empty()) break;
+          const auto c = eval(zs);
+          for (std::size_t j = 0; j < which.size(); ++j) { simplex[which[j]] = zs[j]; f[which[j]] = c[j]; }
+        }
+      }
+    }
+    step *= 0.5;  // restart around the best point with a smaller simplex
+    if (step < 1e-3) step = 0.1;
+  }
+  // Spend any remainder (budget too small for a simplex) on random candidates.
+  while (used < budget) {
+    std::vector<double> z(D);
+    for (auto& v : z) v = uniform(rng);
+    eval({z});
+  }
+  res.params = sp.to_params(best_z);
+  res.cost = best;
+  res.evaluations = used;
+  return res;
+}
+
+}  // namespace pealab

@@ -1,0 +1,68 @@
+// pealab bench: ns per control step of each controller in closed loop with the simulated stage.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <vector>
+
+#include "cli/commands.hpp"
+#include "experiment/experiment.hpp"
+#include "experiment/paper_scenarios.hpp"
+#include "presets/presets.hpp"
+
+namespace pealab::cli {
+
+namespace {
+struct BenchOptions {
+  int repeats = 9;
+  double duration = 10.0;
+  std::string gains = "paper";
+};
+
+// One loop step = measure, reference, controller, DAC + hysteresis, trace row, RK4 of the stage.
+// The experiment (and its preallocated trace) is built outside the timed region.
+int run(const BenchOptions& o) {
+  ExperimentConfig base;
+  for (auto& s : paper_scenarios())
+    if (s.id == "sine_1hz") base = s.config;
+  base.duration = o.duration;
+  base.settle = 0.0;
+  std::printf("# %g s at 5 kHz (%lld steps) of sine_1hz per repeat, median of %d, %s gains, one thread\n",
+              o.duration, static_cast<long long>(base.total_steps()), o.repeats, o.gains.c_str());
+  for (const auto& info : controller_registry()) {
+    ExperimentConfig cfg = base;
+    cfg.controller.type = std::string(info.type);
+    cfg.controller.params = default_params(info);
+    if (o.gains == "tuned")
+      if (auto p = presets::tuned_params(info.type)) cfg.controller.params = *p;
+    std::vector<double> ns;
+    RunStatus status = RunStatus::kCompleted;
+    for (int r = 0; r < o.repeats; ++r) {
+      Experiment exp(cfg);
+      const auto t0 = std::chrono::steady_clock::now();
+      status = exp.run();
+      const auto t1 = std::chrono::steady_clock::now();
+      ns.push_back(std::chrono::duration<double, std::nano>(t1 - t0).count() / static_cast<double>(exp.steps_done()));
+    }
+    std::sort(ns.begin(), ns.end());
+    std::printf("%.*s: %.0f ns/step (min %.0f, max %.0f; run %s)\n", static_cast<int>(info.type.size()),
+                info.type.data(), ns[ns.size() / 2], ns.front(), ns.back(), to_string(status));
+  }
+  return 0;
+}
+}  // namespace
+
+void add_bench_command(CLI::App& app) {
+  auto opts = std::make_shared<BenchOptions>();
+  auto* cmd = app.add_subcommand("bench", "Nanoseconds per control step of each controller on the simulated stage");
+  cmd->add_option("--repeats", opts->repeats, "repeats per controller (the median is printed)")->check(CLI::Range(1, 1000));
+  cmd->add_option("--duration", opts->duration, "simulated seconds per repeat")->check(CLI::Range(0.01, 1000.0));
+  cmd->add_option("--gains", opts->gains, "paper (Table 1) or tuned presets")->check(CLI::IsMember({"paper", "tuned"}));
+  cmd->callback([opts] {
+    const int rc = run(*opts);
+    if (rc != 0) throw CLI::RuntimeError(rc);
+  });
+}
+
+}  // namespace pealab::cli

@@ -1,0 +1,142 @@
+// pealab suite paper [--gains paper|tuned|both] [--json]: the paper's Table 2 and claims.
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+#include "cli/commands.hpp"
+#include "experiment/paper_suite.hpp"
+#include "json/suite_json.hpp"
+#include "presets/presets.hpp"
+#include "suite/parallel.hpp"
+#include "suite/suite_runner.hpp"
+
+namespace pealab::cli {
+
+namespace {
+struct SuiteOptions {
+  std::string gains = "both";
+  bool json = false;
+  unsigned threads = 0;
+};
+
+std::string num(const char* f, double v) {
+  if (!std::isfinite(v)) return "-";
+  char b[48];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+const SuiteRow* find(const SuiteReport& rep, Gains g, std::string_view c, std::string_view s, std::string_view v) {
+  for (const auto& r : rep.rows)
+    if (r.gains == g && r.controller == c && r.scenario == s && r.variant == v) return &r;
+  return nullptr;
+}
+
+std::string cell(const SuiteRow* r, double SuiteRow::*, double Metrics::*m, const char* f, double paper, bool show_paper) {
+  std::string s = !r ? "missing" : (r->status == RunStatus::kCompleted ? num(f, r->metrics.*m) : to_string(r->status));
+  if (show_paper && std::isfinite(paper)) s += " (" + num(f, paper) + ")";
+  return s;
+}
+
+void table(std::ostream& os, const SuiteReport& rep, Gains g, std::string_view variant) {
+  const bool nominal = variant == kNominal;
+  std::vector<std::string_view> cols;
+  if (nominal) cols.push_back("open_loop");
+  for (auto c : suite_controllers()) cols.push_back(c);
+  const char* labels[] = {"0.1 Hz", "1 Hz", "2 Hz", "10 Hz"};
+  os << "| Errors | |";
+  for (auto c : cols)
+    os << ' '
+       << (c == "open_loop" ? "Open Loop" : c == "pid_dob" ? "PID+DOB" : c == "asmc" ? "ASMC" : "OLNN-SMC") << " |";
+  os << "\n|---|---|";
+  for (std::size_t i = 0; i < cols.size(); ++i) os << "---|";
+  os << "\n";
+  auto line = [&](const char* metric, std::size_t i, std::string_view scen, double Metrics::*m, const char* f,
+                  double PaperNumbers::*pm) {
+    os << "| " << metric << " | " << (i < 4 ? labels[i] : "Hybrid") << " |";
+    for (auto c : cols) {
+      const auto p = paper_table2(c, scen);
+      os << ' ' << cell(find(rep, g, c, scen, variant), nullptr, m, f, p ? (*p).*pm : NAN, nominal) << " |";
+    }
+    os << "\n";
+  };
+  const auto sines = suite_sine_ids();
+  for (std::size_t i = 0; i < sines.size(); ++i) line("e_RL (%)", i, sines[i], &Metrics::e_rl, "%.4g", &PaperNumbers::e_rl);
+  for (std::size_t i = 0; i < sines.size(); ++i)
+    line("e_rms (um)", i, sines[i], &Metrics::e_rms, "%.3g", &PaperNumbers::e_rms);
+  line("e_max (um)", 4, kHybridId, &Metrics::e_max, "%.3g", &PaperNumbers::e_max);
+}
+
+void markdown(std::ostream& os, const SuiteReport& rep, const std::vector<Gains>& gains) {
+  for (Gains g : gains) {
+    os << "### Table 2 analogue, " << to_string(g) << " gains" << (g == Gains::kPaper ? " (Table 1 as printed)" : " (pealab tune presets)")
+       << "\n\nOurs, with the paper's number in parentheses. Sines: steady window (0.1 Hz: 20-30 s, others 4-5 s); "
+          "hybrid: 0-5 s with the input step at 2.5 s.\n\n";
+    table(os, rep, g, kNominal);
+    os << "\nPerturbed stage (b +20 %, k +10 %, a -10 %, Bouc-Wen A x1.5), same gains:\n\n";
+    table(os, rep, g, kPerturbed);
+    os << "\nClaims (" << to_string(g) << " gains):\n\n";
+    int k = 1;
+    for (const auto& c : rep.claims) {
+      if (c.gains != g) continue;
+      os << k++ << ". **" << (c.holds ? "holds" : "does not hold here") << "**: " << c.text << ". " << c.evidence
+         << ".\n";
+    }
+    os << "\n";
+  }
+}
+
+int run(const SuiteOptions& o) {
+  std::vector<Gains> gains;
+  bool explicit_tuned = false;
+  if (o.gains == "paper") gains = {Gains::kPaper};
+  else if (o.gains == "tuned") { gains = {Gains::kTuned}; explicit_tuned = true; }
+  else if (o.gains == "both") gains = {Gains::kPaper, Gains::kTuned};
+  else {
+    std::cerr << "pealab suite paper: --gains must be paper, tuned or both\n";
+    return kExitBadInput;
+  }
+  if (!explicit_tuned && gains.size() == 2)
+    for (auto c : suite_controllers())
+      if (!presets::tuned_params(c)) {
+        std::cerr << "pealab suite paper: no tuned preset for " << c << "; running the paper gains only\n";
+        gains = {Gains::kPaper};
+        break;
+      }
+  std::vector<SuiteJob> jobs;
+  try {
+    jobs = paper_suite_jobs(gains, presets::tuned_lookup());
+  } catch (const std::exception& e) {
+    std::cerr << "pealab suite paper: " << e.what() << "\n";
+    return kExitBadInput;
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto results = suite::run_suite_jobs(jobs, o.threads);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const SuiteReport rep = evaluate_paper_suite(jobs, results);
+  if (o.json) std::cout << json::to_json(rep).dump() << "\n";
+  else markdown(std::cout, rep, gains);
+  std::cerr << "pealab suite paper: " << jobs.size() << " runs in " << num("%.2f", secs) << " s on "
+            << suite::worker_count(o.threads) << " threads\n";
+  return 0;
+}
+}  // namespace
+
+void add_suite_command(CLI::App& app) {
+  auto* suite = app.add_subcommand("suite", "Run a suite of experiments");
+  suite->require_subcommand(1);
+  auto opts = std::make_shared<SuiteOptions>();
+  auto* paper = suite->add_subcommand(
+      "paper", "The paper's comparison: Table 2 analogue (ours beside the paper's numbers) and its claims");
+  paper->add_option("--gains", opts->gains, "paper (Table 1), tuned (pealab tune presets) or both")
+      ->check(CLI::IsMember({"paper", "tuned", "both"}));
+  paper->add_flag("--json", opts->json, "print {\"rows\": [...], \"claims\": [...]} instead of markdown");
+  paper->add_option("--threads", opts->threads, "worker threads (0 = all cores)");
+  paper->callback([opts] {
+    const int rc = run(*opts);
+    if (rc != 0) throw CLI::RuntimeError(rc);
+  });
+}
+
+}  // namespace pealab::cli

@@ -1,0 +1,25 @@
+#pragma once
+// JSON of the paper suite (`pealab suite paper --json`, GET /api/suites/{id}) and of tuned
+// presets (`pealab tune`).
+#include <nlohmann/json.hpp>
+#include <string_view>
+
+#include "experiment/paper_suite.hpp"
+#include "experiment/tuning.hpp"
+
+namespace pealab::json {
+
+/// {"controller", "scenario", "gains", "variant", "status", "metrics": {...}, "finals": {...},
+///  "paper": {"e_rl", "e_rms"} | {"e_max"} (Table 2, nominal rows only)}
+nlohmann::json to_json(const SuiteRow& row);
+/// {"id", "text", "gains", "holds", "evidence"}
+nlohmann::json to_json(const Claim& claim);
+/// {"rows": [...], "claims": [...]}
+nlohmann::json to_json(const SuiteReport& report);
+
+/// The preset document `pealab tune` prints and server/presets/tuned/<type>.json holds:
+/// {"type", "gains": "tuned", "params": {all schema params}, "tuning": {"method", "objective",
+///  "budget", "seed", "evaluations", "cost", "paper_cost", "tuned": [searched names]}}
+nlohmann::json tuned_preset_json(std::string_view type, const TuneResult& r, int budget, std::uint64_t seed);
+
+}  // namespace pealab::json

@@ -1,0 +1,61 @@
+#include "suite/suite_runner.hpp"
+
+#include <algorithm>
+#include <numeric>
+#include <string>
+
+#include "suite/parallel.hpp"
+
+namespace pealab::suite {
+
+namespace {
+// Runs one job per index, the longest (most samples) first so the workers finish together.
+template <class Cfg, class F>
+void run_longest_first(const std::vector<Cfg>& configs, unsigned threads, F&& run_one) {
+  std::vector<std::size_t> order(configs.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return configs[a].total_steps() > configs[b].total_steps();
+  });
+  parallel_for(order.size(), worker_count(threads), [&](std::size_t k) { run_one(order[k]); });
+}
+}  // namespace
+
+std::vector<SuiteJobResult> run_suite_jobs(const std::vector<SuiteJob>& jobs, unsigned threads) {
+  std::vector<SuiteJobResult> results(jobs.size());
+  std::vector<ExperimentConfig> configs;
+  configs.reserve(jobs.size());
+  for (const auto& j : jobs) configs.push_back(j.config);
+  run_longest_first(configs, threads, [&](std::size_t i) { results[i] = run_suite_job(jobs[i]); });
+  return results;
+}
+
+TuneResult tune_controller(std::string_view type, int budget, std::uint64_t seed, unsigned threads) {
+  const std::string t(type);
+  BatchCost cost = [&](const std::vector<std::vector<double>>& candidates) {
+    std::vector<ExperimentConfig> runs;
+    std::vector<std::size_t> owner;
+    for (std::size_t c = 0; c < candidates.size(); ++c)
+      for (auto& cfg : tuning_runs(t, candidates[c])) {
+        runs.push_back(std::move(cfg));
+        owner.push_back(c);
+      }
+    std::vector<double> run_costs(runs.size());
+    run_longest_first(runs, threads, [&](std::size_t i) {
+      Experiment exp(runs[i]);
+      exp.run();
+      run_costs[i] = run_cost(exp);
+    });
+    // Sum in run order: the same floating-point result whatever the thread count.
+    std::vector<double> sums(candidates.size(), 0.0), counts(candidates.size(), 0.0);
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      sums[owner[i]] += run_costs[i];
+      counts[owner[i]] += 1.0;
+    }
+    for (std::size_t c = 0; c < sums.size(); ++c) sums[c] /= counts[c];
+    return sums;
+  };
+  return tune(type, budget, seed, cost);
+}
+
+}  // namespace pealab::suite

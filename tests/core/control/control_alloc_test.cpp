@@ -1,0 +1,57 @@
+// The paper's controllers in the step loop allocate nothing (counting global operator new),
+// including live parameter changes between steps.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "experiment/experiment.hpp"
+#include "experiment/paper_scenarios.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+}
+
+void* operator new(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace pealab {
+namespace {
+
+TEST(ControlAllocations, GuardCounts) {
+  const long before = g_allocations.load();
+  void* p = ::operator new(8);
+  asm volatile("" : : "r"(p) : "memory");
+  ::operator delete(p);
+  EXPECT_EQ(g_allocations.load() - before, 1);
+}
+
+TEST(ControlAllocations, ControllerStepLoopAllocatesNothing) {
+  for (const char* type : {"pid_dob", "asmc", "olnn_smc"}) {
+    for (const auto& s : paper_scenarios()) {
+      if (s.id == "sine_0.1hz") continue;  // same code path, 5x longer
+      auto cfg = s.config;
+      cfg.controller.type = type;
+      cfg.backend.noise_std = 0.001;
+      Experiment e(cfg);
+      const long before = g_allocations.load();
+      e.advance(e.total_steps() / 2);
+      // Live tuning between steps (every parameter, to its current value) must not allocate
+      // either: on_params_changed() rediscretises in place.
+      auto& c = e.controller();
+      for (std::size_t i = 0; i < c.schema().size(); ++i) c.set_param(i, c.params()[i]);
+      e.run();
+      EXPECT_EQ(g_allocations.load() - before, 0) << type << " " << s.id;
+      EXPECT_EQ(e.status(), RunStatus::kCompleted) << type << " " << s.id;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace pealab

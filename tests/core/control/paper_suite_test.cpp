@@ -1,0 +1,131 @@
+// The paper suite: job list, identification summary, and the claims' verdicts on made-up results.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "experiment/paper_suite.hpp"
+
+namespace pealab {
+namespace {
+
+const Gains kPaperOnly[] = {Gains::kPaper};
+
+TEST(PaperSuite, JobsCoverTheTableThePerturbedStageAndTheIdentification) {
+  const auto jobs = paper_suite_jobs(kPaperOnly, {});
+  ASSERT_EQ(jobs.size(), 4u * 5 + 3u * 5 + 2);
+  std::map<std::string, int> per_variant;
+  for (const auto& j : jobs) {
+    ++per_variant[j.variant];
+    EXPECT_EQ(j.gains, Gains::kPaper);
+    if (j.variant != kIdentification) {
+      EXPECT_EQ(j.config.controller.type, j.controller);
+      EXPECT_EQ(j.config.scenario, j.scenario);
+    } else {
+      EXPECT_EQ(j.config.controller.type, "open_loop");  // harmonic drive, sliding mode off
+      EXPECT_EQ(j.learner_params.size(), find_controller("olnn_smc")->schema.size());
+    }
+    if (j.variant == kPerturbed) {
+      const auto p = j.config.backend.plant, d = PeaStage::default_params();
+      EXPECT_DOUBLE_EQ(p[PeaStage::kB], 1.2 * d[PeaStage::kB]);
+      EXPECT_DOUBLE_EQ(p[PeaStage::kK], 1.1 * d[PeaStage::kK]);
+      EXPECT_DOUBLE_EQ(p[PeaStage::kA], 0.9 * d[PeaStage::kA]);
+      EXPECT_DOUBLE_EQ(p[PeaStage::kBwA], 1.5 * d[PeaStage::kBwA]);
+    }
+  }
+  EXPECT_EQ(per_variant["nominal"], 20);
+  EXPECT_EQ(per_variant["perturbed"], 15);
+  EXPECT_EQ(per_variant["identification"], 2);
+}
+
+TEST(PaperSuite, TunedGainsNeedAPreset) {
+  const Gains tuned[] = {Gains::kTuned};
+  EXPECT_THROW(paper_suite_jobs(tuned, {}), std::invalid_argument);
+  const auto jobs = paper_suite_jobs(tuned, [](std::string_view t) -> std::optional<std::vector<double>> {
+    auto p = default_params(*find_controller(t));
+    p[0] *= 1.01;
+    return p;
+  });
+  for (const auto& j : jobs) {
+    if (j.controller != "pid_dob" || j.variant != kNominal) continue;
+    EXPECT_DOUBLE_EQ(j.config.controller.params[0], 0.644 * 1.01);
+  }
+}
+
+TEST(PaperSuite, IdentificationJobReportsCHat) {
+  const auto jobs = paper_suite_jobs(kPaperOnly, {});
+  for (const auto& j : jobs) {
+    if (j.variant != kIdentification) continue;
+    const auto r = run_suite_job(j);
+    EXPECT_EQ(r.status, RunStatus::kCompleted);
+    for (const char* k : {"c_hat_ratio", "u_hat_fit", "pe_c"}) EXPECT_TRUE(r.final_value(k)) << k;
+    EXPECT_EQ(*r.final_value("nn_finite"), 1.0);
+    EXPECT_GE(*r.final_value("pe_c"), 0.0);
+    EXPECT_LE(*r.final_value("pe_c"), 1.0);
+    if (j.scenario == "ident_1+20hz") {
+      EXPECT_GT(*r.final_value("pe_c"), 0.5);
+    }
+  }
+}
+
+// Made-up results: OLNN-SMC 10x better than the better baseline everywhere.
+std::vector<SuiteJobResult> fake(const std::vector<SuiteJob>& jobs, double olnn_factor) {
+  std::vector<SuiteJobResult> res;
+  for (const auto& j : jobs) {
+    SuiteJobResult r;
+    const double base = j.controller == "pid_dob" ? 0.03 : j.controller == "asmc" ? 0.02 : 0.1;
+    const double v = j.controller == "olnn_smc" ? 0.02 * olnn_factor : base;
+    r.metrics.e_rms = v;
+    r.metrics.e_max = 1.5 * v;
+    r.metrics.e_rl = 100 * 1.5 * v / 2.0;
+    if (j.variant == kIdentification) r.finals = {{"c_hat_ratio", 1.1}, {"u_hat_fit", 0.01}};
+    res.push_back(r);
+  }
+  return res;
+}
+
+std::map<std::string, bool> verdicts(const SuiteReport& rep) {
+  std::map<std::string, bool> m;
+  for (const auto& c : rep.claims) m[c.id] = c.holds;
+  return m;
+}
+
+TEST(PaperSuite, ClaimsHoldWhenTheNumbersSaySo) {
+  const auto jobs = paper_suite_jobs(kPaperOnly, {});
+  const auto rep = evaluate_paper_suite(jobs, fake(jobs, 0.1));
+  ASSERT_EQ(rep.rows.size(), jobs.size());
+  ASSERT_EQ(rep.claims.size(), 5u);
+  for (const auto& c : rep.claims) {
+    EXPECT_TRUE(c.holds) << c.id << ": " << c.evidence;
+    EXPECT_FALSE(c.evidence.empty());
+  }
+}
+
+TEST(PaperSuite, ClaimsFailWhenTheNumbersDoNot) {
+  const auto jobs = paper_suite_jobs(kPaperOnly, {});
+  auto res = fake(jobs, 0.5);  // only 50 % below: claim 2 fails, claims 1 and 3 still hold
+  auto v = verdicts(evaluate_paper_suite(jobs, res));
+  EXPECT_TRUE(v["erl_below_5pct"]);
+  EXPECT_FALSE(v["erms_83p5pct_below"]);
+  EXPECT_TRUE(v["smallest_emax_hybrid"]);
+  // OLNN-SMC diverges at 10 Hz; c_hat off by 50 %; ASMC overtakes PID+DOB on the perturbed stage.
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    if (jobs[i].controller == "olnn_smc" && jobs[i].scenario == "sine_10hz" && jobs[i].variant == kNominal)
+      res[i].status = RunStatus::kDiverged;
+    if (jobs[i].variant == kIdentification) res[i].finals = {{"c_hat_ratio", 1.5}};
+    if (jobs[i].controller == "pid_dob" && jobs[i].variant == kPerturbed) res[i].metrics.e_rms = 0.001;
+  }
+  v = verdicts(evaluate_paper_suite(jobs, res));
+  EXPECT_FALSE(v["erl_below_5pct"]);
+  EXPECT_FALSE(v["c_hat_near_m_over_a"]);
+  EXPECT_FALSE(v["ranking_robust"]);
+}
+
+TEST(PaperSuite, PaperTable2) {
+  EXPECT_DOUBLE_EQ(paper_table2("olnn_smc", "sine_10hz")->e_rms, 0.0074);
+  EXPECT_DOUBLE_EQ(paper_table2("pid_dob", "hybrid_2+5hz")->e_max, 0.4277);
+  EXPECT_FALSE(paper_table2("open_loop", "hybrid_2+5hz"));
+}
+
+}  // namespace
+}  // namespace pealab
