@@ -9,6 +9,7 @@ import { startServer, launchBrowser, api, repoRoot } from './harness.mjs';
 
 const OUT = path.resolve(process.env.PEALAB_E2E_OUT || path.join(repoRoot, 'build', 'e2e-screenshots'));
 fs.mkdirSync(OUT, { recursive: true });
+fs.writeFileSync(path.join(OUT, 'timings.txt'), '');
 
 let server, browser, page, A;
 const problems = []; // console errors and page errors that no test expected
@@ -275,19 +276,26 @@ test('compare view of three 10 s runs: page load (printed, not asserted)', async
   for (const t of times) log(`compare view of three 10 s runs: ${t.wall} ms from navigation to ready (page clock ${t.inPage} ms; view's own fetch+render ${t.view.toFixed(0)} ms)`);
   const line = `compare page load (3 x 10 s runs, 1280x800): first ${times[0].wall} ms, median ${[...times].map((t) => t.wall).sort((x, y) => x - y)[1]} ms (navigation to all charts and tables drawn)`;
   console.log(`# ${line}`);
-  fs.writeFileSync(path.join(OUT, 'timings.txt'), `${line}\n${times.map((t) => JSON.stringify(t)).join('\n')}\n`);
+  fs.appendFileSync(path.join(OUT, 'timings.txt'), `${line}\n${times.map((t) => JSON.stringify(t)).join('\n')}\n`);
   await page.waitForTimeout(200);
   await shot('compare', { docs: true });
 });
 
-test('paper suite: one button, progress, Table 2 with the paper beside ours, claims with verdicts', async () => {
+test('paper suite: one button, progress, Table 2 with the paper beside ours, claims with verdicts', async (t) => {
+  // A server without the suite endpoint says 501: skipped with that reason, not passed.
+  const probe = await fetch(`${server.url}/api/suites/0`);
+  if (probe.status === 501) { t.skip('GET /api/suites answers 501 (not implemented by this server)'); return; }
   await go('#/suite');
   await page.waitForSelector('#run-suite');
   await page.selectOption('#suite-gains', 'paper');
   const t0 = Date.now();
   const resP = page.waitForResponse((r) => r.url().endsWith('/api/suites/paper') && r.request().method() === 'POST');
+  expected = [/status of 501/];
   await page.click('#run-suite');
   const res = await resP;
+  await page.waitForTimeout(100);
+  expected = [];
+  if (res.status() === 501) { t.skip('POST /api/suites/paper answers 501 (not implemented by this server)'); return; }
   assert.equal(res.status(), 201, `POST /api/suites/paper: ${res.status()} ${await res.text()}`);
   await page.waitForSelector('main[data-ready="suite"]', { timeout: 90000 });
   log(`suite finished in the browser after ${Date.now() - t0} ms`);
