@@ -289,6 +289,9 @@ function renderConfigs(box, runs, color) {
   const keys = [];
   const seen = new Set();
   for (const f of flat) for (const k of Object.keys(f)) if (!seen.has(k)) { seen.add(k); keys.push(k); }
+  // What a reader looks for first: the labels and the controller type, then the rest in order.
+  const first = ['name', 'scenario', 'controller.type', 'duration', 'settle', 'dt', 'seed'];
+  keys.sort((a, b) => { const ia = first.indexOf(a), ib = first.indexOf(b); return (ia < 0 ? 99 : ia) - (ib < 0 ? 99 : ib); });
   let diffOnly = true;
   const toggle = h('input', { type: 'checkbox', id: 'diff-only', checked: true, on: { change: () => { diffOnly = toggle.checked; draw(); } } });
   const wrap = h('div.table-wrap', { style: { maxHeight: '420px', overflow: 'auto' } });
