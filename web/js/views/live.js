@@ -440,6 +440,10 @@ export async function mount(root, route) {
       h('dt', 'created'), h('dd', fmtDate(d.created_at)),
       h('dt', 'finished'), h('dd', fmtDate(d.finished_at)),
       h('dt', 'version'), h('dd', d.version || '—')),
+      d.finals && typeof d.finals === 'object' && Object.keys(d.finals).length
+        ? h('details', { style: { marginTop: '8px' }, open: true }, h('summary.small', 'Final values'),
+          h('dl.kv', Object.entries(d.finals).map(([k, v]) => [h('dt', k), h('dd', typeof v === 'number' ? fmt(v, 6) : JSON.stringify(v))])))
+        : null,
       h('details', { style: { marginTop: '8px' } }, h('summary.small', 'Controller parameters'),
         h('dl.kv', Object.entries((c.controller && c.controller.params) || {}).map(([k, v]) => [h('dt', k), h('dd', fmt(v, 6))]))));
     if (d.metrics && !state.final) renderMetrics(d.metrics, d.error);
