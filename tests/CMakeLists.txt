@@ -9,6 +9,7 @@ function(pealab_test name src)
 endfunction()
 
 add_subdirectory(core)
+add_subdirectory(bench)
 add_subdirectory(server/json)
 add_subdirectory(server/cli)
 add_subdirectory(db)

@@ -343,11 +343,11 @@ SuiteReport evaluate_paper_suite(std::span<const SuiteJob> jobs, std::span<const
       const double ratio = fin(one, "c_hat_ratio");
       c.holds = std::isfinite(ratio) && std::abs(ratio - 1.0) <= kCHatTolerance;
       c.evidence = "1 Hz: c_hat/(m/a) = " + fmt("%.3g", ratio) + ", u_hat fit " + fmt("%.3g", fin(one, "u_hat_fit")) +
-                   ", c excitation " + fmt("%.2g", fin(one, "pe_c")) +
+                   ", xdd_f outside span(Phi_f) " + fmt("%.2g", fin(one, "pe_c")) +
                    "; 1 + 20 Hz: c_hat/(m/a) = " + fmt("%.3g", fin(two, "c_hat_ratio")) + ", u_hat fit " +
-                   fmt("%.3g", fin(two, "u_hat_fit")) + ", c excitation " + fmt("%.2g", fin(two, "pe_c")) +
-                   " (fit: RMS(u_hat - u_f)/RMS variation of u_f over the last second; c excitation: share of "
-                   "xdd_f outside the span of Phi_f)";
+                   fmt("%.3g", fin(two, "u_hat_fit")) + ", xdd_f outside span(Phi_f) " + fmt("%.2g", fin(two, "pe_c")) +
+                   " (fit: RMS(u_hat - u_f)/RMS variation of u_f over the last second; the xdd_f share outside "
+                   "span(Phi_f) is 0 when c is not excited, and counts ADC noise too)";
       rep.claims.push_back(std::move(c));
     }
     // (5) Robustness: the same gains on the perturbed stage keep the ranking (Section 6.3).
