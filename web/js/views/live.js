@@ -211,7 +211,11 @@ export async function mount(root, route) {
     renderMetrics(msg.metrics, msg.error);
     state.force = true;
     root.dataset.final = msg.status;
-    get(`/api/runs/${encodeURIComponent(id)}`).then((d) => { state.detail = d; renderInfo(); }).catch(() => {});
+    get(`/api/runs/${encodeURIComponent(id)}`).then((d) => {
+      state.detail = d;
+      for (const ev of d.events || []) addEvent(ev, false);
+      renderInfo();
+    }).catch(() => {});
   }
 
   // ---- events and markers -------------------------------------------------------------------
