@@ -222,7 +222,8 @@ export async function mount(root, route) {
   function addEvent(ev, live) {
     if (!ev) return;
     const p = ev.payload || {};
-    const key = `${ev.kind}|${p.name}|${Number(ev.t).toFixed(6)}`;
+    const tKey = Number.isFinite(ev.t) ? ev.t.toFixed(6) : '';
+    const key = ev.kind === 'param' ? `param|${p.name}|${p.value}|${tKey}` : `${ev.kind}|${tKey}|${JSON.stringify(p)}`;
     const seen = state.events.findIndex((e) => e.key === key);
     if (seen >= 0) {
       // The server's event may say more than our ack did (the old value): keep the richer one.
