@@ -19,8 +19,9 @@ add_custom_command(
   VERBATIM)
 add_custom_target(e2e_node_modules ALL DEPENDS ${E2E_DIR}/node_modules/.package-lock.json)
 
-add_test(NAME web_series COMMAND ${NODE_EXECUTABLE} --test ${E2E_DIR}/series.test.mjs)
-set_tests_properties(web_series PROPERTIES TIMEOUT 30)
+# The dashboard's pure code (decimation, spectrum, form checks) without a browser.
+add_test(NAME web_unit COMMAND ${NODE_EXECUTABLE} --test ${E2E_DIR}/series.test.mjs ${E2E_DIR}/form.test.mjs)
+set_tests_properties(web_unit PROPERTIES TIMEOUT 30)
 
 add_test(NAME e2e_dashboard
   COMMAND ${CMAKE_COMMAND} -E env
