@@ -116,10 +116,8 @@ export async function mount(root, route) {
   }
 
   function reloadView() {
-    // A fresh mount: new store, new stream (the server starts a new client from its current step).
-    const hash = location.hash;
-    location.hash = '#/live';
-    setTimeout(() => { location.hash = hash; }, 0);
+    // A fresh page: a new store and a new stream, which the server starts from the first sample.
+    location.reload();
   }
 
   function handle(msg) {
