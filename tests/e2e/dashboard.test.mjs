@@ -167,6 +167,44 @@ test('live view with 10 s of 5 kHz data in view: frame timing (printed, not asse
   await A.waitFinished(id);
 });
 
+test('dropped frames are shown, not bridged: a gap in from_step becomes a shaded gap and a count', async () => {
+  // Stand in for a slow client: between the server and the page, swallow frames 10..19 and
+  // report them in `dropped`, as the server does for a viewer that cannot keep up.
+  const p3 = await browser.ctx.newPage();
+  const own = [];
+  p3.on('pageerror', (e) => own.push(e.message));
+  let swallowed = 0;
+  await p3.routeWebSocket(/\/api\/runs\/\d+\/stream/, (ws) => {
+    const srv = ws.connectToServer();
+    srv.onMessage((m) => {
+      const msg = JSON.parse(m);
+      if (msg.type === 'frame') {
+        if (msg.seq >= 10 && msg.seq < 20) { swallowed += 1; return; }
+        msg.dropped = (msg.dropped || 0) + swallowed;
+        ws.send(JSON.stringify(msg));
+        return;
+      }
+      ws.send(m);
+    });
+    ws.onMessage((m) => srv.send(m));
+  });
+  try {
+    const { id } = await A.post('/api/runs', { ...SINE_1HZ('pid_dob'), duration: 2, settle: 0.2, metrics: { from: 1, to: 2 }, pace: 'realtime', name: 'e2e slow viewer' });
+    await p3.goto(`${server.url}/#/live/${id}`);
+    await p3.waitForSelector('main[data-final]', { timeout: 20000 });
+    await p3.waitForTimeout(400);
+    const d = await p3.locator('#live-charts').evaluate((el) => ({ ...el.dataset }));
+    assert.equal(swallowed, 10);
+    assert.equal(Number(d.dropped), 10, 'the count the server reports is shown');
+    assert.equal(Number(d.gaps), 1, 'one gap where the frames are missing');
+    assert.match(await p3.locator('.live-toolbar .stat.warn').textContent(), /dropped 10 \(1 gap\)/);
+    await p3.screenshot({ path: path.join(OUT, 'live-dropped.png') });
+    assert.deepEqual(own, []);
+  } finally {
+    await p3.close();
+  }
+});
+
 let fastIds = [];
 test('runs table: sorted, filtered, and the selection goes to compare', async () => {
   const ctls = ['open_loop', 'pid_dob', 'olnn_smc'];
