@@ -157,7 +157,7 @@ std::optional<std::string> to_mat(const TraceTable& table, bool v73, std::string
     std::string p;
     ~Remove() { std::remove(p.c_str()); }
   } remove_later{path};
-  mat_t* mat = Mat_CreateVer(path.c_str(), "pealab trace export", v73 ? MAT_FT_MAT73 : MAT_FT_MAT5);
+  mat_t* mat = Mat_CreateVer(path.c_str(), nullptr, v73 ? MAT_FT_MAT73 : MAT_FT_MAT5);
   if (!mat) {
     error = v73 ? "this matio cannot write MATLAB v7.3 files" : "matio could not create the file";
     return std::nullopt;

@@ -22,6 +22,7 @@ struct SessionLimits {
   std::size_t ws_queue_frames = 8;            ///< trace frames queued per viewer before old ones drop
   std::chrono::milliseconds frame_period{33}; ///< ~30 frames per second
   std::size_t ws_max_frame_rows = 20000;      ///< rows in one frame (a late viewer catches up in steps)
+  int ws_send_buffer = 512 << 10;             ///< SO_SNDBUF of a viewer's socket: bounded kernel buffering
 };
 
 struct ServerContext {

@@ -59,6 +59,10 @@ WebSocketSession::~WebSocketSession() {
 void WebSocketSession::run(beast::http::request<beast::http::string_body> req) {
   opened_ = std::chrono::steady_clock::now();
   beast::get_lowest_layer(ws_).expires_never();  // the websocket stream has its own timeouts
+  // A fixed kernel send buffer (no autotuning to megabytes): a viewer that does not read fills
+  // it quickly, and from then on our bounded queue drops its old frames.
+  boost::system::error_code ignored;
+  beast::get_lowest_layer(ws_).socket().set_option(net::socket_base::send_buffer_size(ctx_->limits.ws_send_buffer), ignored);
   ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
   ws_.set_option(websocket::stream_base::decorator(
       [](websocket::response_type& res) { res.set(beast::http::field::server, "pealab/" PEALAB_VERSION); }));

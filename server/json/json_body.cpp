@@ -1,5 +1,6 @@
 #include "json/json_body.hpp"
 
+#include <cctype>
 #include <string>
 #include <vector>
 
@@ -44,7 +45,12 @@ class PathTrackingSax {
   }
   bool parse_error(std::size_t position, const std::string& last_token, const nlohmann::detail::exception& ex) {
     std::string msg = "invalid JSON at byte " + std::to_string(position) + ": " + ex.what();
-    if (!last_token.empty() && (last_token[0] == 'N' || last_token[0] == 'I' || last_token.rfind("-I", 0) == 0))
+    // The token that broke: the trailing run of letters (maybe after a minus) of what was read.
+    std::size_t b = last_token.size();
+    while (b > 0 && std::isalpha(static_cast<unsigned char>(last_token[b - 1]))) --b;
+    std::string word = last_token.substr(b);
+    for (auto& c : word) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (!word.empty() && (std::string("nan").rfind(word, 0) == 0 || std::string("infinity").rfind(word, 0) == 0))
       msg += " (NaN and Infinity are not JSON numbers; send a finite number or leave the field out)";
     throw ConfigError(path(), msg);
   }

@@ -151,7 +151,8 @@ std::pair<std::int64_t, std::vector<std::int64_t>> RunManager::submit_suite(cons
   {
     std::lock_guard lock(mutex_);
     reserved_ -= jobs.size();
-    for (std::size_t i = 0; i < jobs.size(); ++i) enqueue_locked(make_run(ids.second[i], jobs[i].config, Pace::kFast, jobs[i].summarize));
+    for (std::size_t i = 0; i < jobs.size(); ++i)
+      enqueue_locked(make_run(ids.second[i], jobs[i].config, Pace::kFast, jobs[i].summarize));
   }
   cv_.notify_all();
   return ids;
@@ -327,6 +328,14 @@ void RunManager::execute(const std::shared_ptr<LiveRun>& run_ptr) {
   const auto& tr = exp.trace();
   run.names_ = tr.channels();
   for (std::size_t i = 0; i < run.names_.size(); ++i) run.columns_.push_back(tr.channel(i).data());
+  // Live first, then stored: whoever reads "running" from the database finds a live run that
+  // takes gain changes (applied from the first chunk on).
+  {
+    std::lock_guard lock(run.mutex_);
+    run.status_ = "running";
+    run.params_ = params_json(exp.controller());
+  }
+  run.state_.store(LiveState::kRunning, std::memory_order_release);
   try {
     if (!store_.start_run(run.id())) {  // stopped or deleted in between
       finish_without_result(run, "failed", "the run was no longer queued");
@@ -336,12 +345,6 @@ void RunManager::execute(const std::shared_ptr<LiveRun>& run_ptr) {
     finish_without_result(run, "failed", std::string("database: ") + e.what());
     return;
   }
-  {
-    std::lock_guard lock(run.mutex_);
-    run.status_ = "running";
-    run.params_ = params_json(exp.controller());
-  }
-  run.state_.store(LiveState::kRunning, std::memory_order_release);
 
   const bool realtime = run.pace() == Pace::kRealtime;
   const std::int64_t chunk =
@@ -412,6 +415,13 @@ void RunManager::execute(const std::shared_ptr<LiveRun>& run_ptr) {
   result.dt = exp.config().dt;
   result.channel_names = run.names_;
   for (std::size_t i = 0; i < run.names_.size(); ++i) result.channels.push_back(tr.channel(i));
+  if (run.summarize_) {
+    try {
+      result.finals_json = run.summarize_(exp).dump();
+    } catch (const std::exception& e) {
+      record_event(run, std::nullopt, "warning", {{"message", std::string("could not summarise the run: ") + e.what()}});
+    }
+  }
   Json final_event = {{"status", result.status}, {"steps", result.steps_done}};
   if (error) final_event["error"] = *error;
   Json timing_json = nullptr;

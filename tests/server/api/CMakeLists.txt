@@ -1,0 +1,7 @@
+pealab_test(trace_table_test trace_table_test.cpp pealab_server)
+pealab_test(static_files_test static_files_test.cpp pealab_server)
+pealab_test(json_body_test json_body_test.cpp pealab_server)
+pealab_test(openapi_test openapi_test.cpp pealab_server pealab_db)
+pealab_test(api_test api_test.cpp pealab_server pealab_db)
+target_include_directories(openapi_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_include_directories(api_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)

@@ -1,0 +1,324 @@
+// The REST handlers through Api::handle, without sockets: a temporary database, a real
+// RunManager, and Requests built by hand.
+#include "api/api.hpp"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <future>
+#include <thread>
+
+#include "db/temp_db.hpp"
+
+using namespace pealab;
+using Json = nlohmann::json;
+using namespace std::chrono_literals;
+
+namespace {
+
+const char* kToken = "0123456789abcdef-test-token";
+
+Json small_run(double duration = 0.2) {
+  return {{"name", "api test"}, {"duration", duration}, {"settle", 0.05},
+          {"reference", {{"type", "sine"}, {"amplitude", 2.0}, {"frequency", 1.0}, {"offset", 5.0}}}};
+}
+
+}  // namespace
+
+class ApiTest : public ::testing::Test {
+ protected:
+  void SetUp() override { start({}); }
+
+  void start(api::ApiOptions o) {
+    api_.reset();
+    manager_.reset();
+    store_.reset();
+    store_ = std::make_unique<db::RunStore>(tmp_.path());
+    runs::RunManager::Options mo;
+    mo.workers = 1;
+    mo.max_queue = 4;
+    manager_ = std::make_unique<runs::RunManager>(*store_, mo);
+    manager_->start("test restart");
+    api_ = std::make_unique<api::Api>(*store_, *manager_, o);
+  }
+
+  http::Response call(const std::string& method, const std::string& target, const std::string& body = "",
+                      std::map<std::string, std::string> headers = {}) {
+    http::Request req;
+    req.method = method;
+    req.target = target;
+    EXPECT_TRUE(http::parse_target(target, req.path, req.query));
+    req.body = body;
+    req.host = "127.0.0.1:8080";
+    if (headers.count("Authorization")) req.authorization = headers["Authorization"];
+    if (headers.count("Origin")) {
+      req.origin = headers["Origin"];
+      req.has_origin = true;
+    }
+    std::promise<http::Response> p;
+    api_->handle(req, [&p](http::Response r) { p.set_value(std::move(r)); });
+    auto f = p.get_future();
+    EXPECT_EQ(f.wait_for(10s), std::future_status::ready) << method << " " << target;
+    return f.get();
+  }
+  Json json_of(const http::Response& r) { return Json::parse(r.body); }
+
+  std::int64_t create(const Json& body) {
+    auto r = call("POST", "/api/runs", body.dump());
+    EXPECT_EQ(r.status, 201u) << r.body;
+    return json_of(r)["id"];
+  }
+  Json wait_done(std::int64_t id) {
+    for (int i = 0; i < 1000; ++i) {
+      auto d = json_of(call("GET", "/api/runs/" + std::to_string(id)));
+      if (db::is_terminal_status(d["status"])) return d;
+      std::this_thread::sleep_for(5ms);
+    }
+    ADD_FAILURE() << "run " << id << " did not finish";
+    return {};
+  }
+  void expect_field(const std::string& body, const std::string& field) {
+    auto r = call("POST", "/api/runs", body);
+    EXPECT_EQ(r.status, 400u) << body << " -> " << r.body;
+    const Json j = json_of(r);
+    EXPECT_EQ(j.value("field", "<none>"), field) << body << " -> " << r.body;
+    EXPECT_FALSE(j.value("error", "").empty());
+  }
+
+  test::TempDb tmp_;
+  std::unique_ptr<db::RunStore> store_;
+  std::unique_ptr<runs::RunManager> manager_;
+  std::unique_ptr<api::Api> api_;
+};
+
+TEST_F(ApiTest, SchemasAndPresets) {
+  auto c = json_of(call("GET", "/api/controllers"));
+  ASSERT_TRUE(c.is_array());
+  EXPECT_EQ(c[0]["type"], "open_loop");
+  EXPECT_TRUE(c[0]["params"].is_array());
+  EXPECT_TRUE(c[0]["defaults"].is_object());
+  auto p = json_of(call("GET", "/api/plant"));
+  EXPECT_EQ(p["defaults"]["m"], 1.0);
+  auto presets = json_of(call("GET", "/api/presets"));
+  ASSERT_EQ(presets.size(), 5u);
+  EXPECT_EQ(presets[1]["id"], "sine_1hz");
+  // A preset is a valid run as it is.
+  const auto id = create(presets[1]["experiment"]);
+  EXPECT_GT(id, 0);
+  auto h = json_of(call("GET", "/api/health"));
+  EXPECT_TRUE(h["ok"].get<bool>());
+  EXPECT_EQ(json_of(call("GET", "/api/version"))["schema"], db::RunStore::latest_schema_version());
+}
+
+TEST_F(ApiTest, RunLifeCycleDetailAndTrace) {
+  const auto id = create(small_run());
+  const Json d = wait_done(id);
+  EXPECT_EQ(d["status"], "completed");
+  EXPECT_EQ(d["progress"], 1.0);
+  EXPECT_EQ(d["pace"], "fast");
+  EXPECT_EQ(d["samples"], 1250);
+  EXPECT_EQ(d["config"]["duration"], 0.2);
+  EXPECT_EQ(d["config"]["backend"]["plant"]["m"], 1.0) << "canonical config: every default spelled out";
+  EXPECT_EQ(d["channels"][0], "t");
+  EXPECT_TRUE(d["metrics"]["e_rms"].is_number());
+  ASSERT_GE(d["events"].size(), 3u);
+  EXPECT_EQ(d["events"].back()["payload"]["status"], "completed");
+
+  auto t = json_of(call("GET", "/api/runs/" + std::to_string(id) + "/trace?channels=x,xd"));
+  EXPECT_EQ(t["channels"], Json::array({"t", "x", "xd"}));
+  EXPECT_EQ(t["n"], 1250);
+  EXPECT_FALSE(t["decimated"].get<bool>());
+  EXPECT_DOUBLE_EQ(t["columns"]["t"][0].get<double>(), -0.05);
+  t = json_of(call("GET", "/api/runs/" + std::to_string(id) + "/trace?from=0&to=0.1&max_points=50"));
+  EXPECT_TRUE(t["decimated"].get<bool>());
+  EXPECT_LE(t["n"].get<int>(), 50) << "with one channel per...: n <= max(max_points, 2 + 2C)";
+  EXPECT_DOUBLE_EQ(t["columns"]["t"][0].get<double>(), 0.0);
+  EXPECT_NEAR(t["columns"]["t"].back().get<double>(), 0.1, 1e-12);
+  auto csv = call("GET", "/api/runs/" + std::to_string(id) + "/trace?format=csv&channels=u&to=-0.0498");
+  EXPECT_EQ(csv.content_type, "text/csv; charset=utf-8");
+  EXPECT_EQ(csv.body.substr(0, 4), "t,u\n");
+  EXPECT_EQ(std::count(csv.body.begin(), csv.body.end(), '\n'), 3);
+  auto mat = call("GET", "/api/runs/" + std::to_string(id) + "/trace?format=mat&channels=x");
+  EXPECT_EQ(mat.status, 200u);
+  EXPECT_EQ(mat.body.substr(0, 6), "MATLAB");
+
+  auto bad = call("GET", "/api/runs/" + std::to_string(id) + "/trace?channels=nope");
+  EXPECT_EQ(bad.status, 400u);
+  EXPECT_EQ(json_of(bad)["field"], "channels");
+  EXPECT_EQ(json_of(call("GET", "/api/runs/" + std::to_string(id) + "/trace?max_points=1"))["field"], "max_points");
+  EXPECT_EQ(json_of(call("GET", "/api/runs/" + std::to_string(id) + "/trace?from=abc"))["field"], "from");
+  EXPECT_EQ(json_of(call("GET", "/api/runs/" + std::to_string(id) + "/trace?format=xls"))["field"], "format");
+
+  EXPECT_EQ(call("DELETE", "/api/runs/" + std::to_string(id)).status, 204u);
+  EXPECT_EQ(call("GET", "/api/runs/" + std::to_string(id)).status, 404u);
+  EXPECT_EQ(call("DELETE", "/api/runs/" + std::to_string(id)).status, 404u);
+}
+
+TEST_F(ApiTest, BadConfigsNameTheField) {
+  expect_field(R"({"duration": NaN})", "duration");
+  expect_field(R"({"duration": -1})", "duration");
+  expect_field(R"({"duration": 1e400})", "duration");
+  expect_field(R"({"duration": 1e5, "dt": 1e-6})", "duration");  // duration x rate beyond the limit
+  expect_field(R"({"duration": "5"})", "duration");
+  expect_field(R"({"reference": {"type": "sine", "frequency": Infinity}})", "reference.frequency");
+  expect_field(R"({"controller": {"type": "pid_dobb"}})", "controller.type");
+  expect_field(R"({"controler": {}})", "controler");
+  expect_field(R"({"backend": {"plant": {"m": -1}}})", "backend.plant.m");
+  expect_field(R"({"seed": 1.5})", "seed");
+  expect_field(R"({"pace": "slow"})", "pace");
+  expect_field(R"({"disturbances": [{"time": 1, "amplitude": 1}, {"typo": 2}]})", "disturbances[1].typo");
+  auto r = call("POST", "/api/runs", "[1, 2]");
+  EXPECT_EQ(r.status, 400u);
+  r = call("POST", "/api/runs", "{not json");
+  EXPECT_EQ(r.status, 400u);
+  EXPECT_FALSE(json_of(r).contains("field"));
+}
+
+TEST_F(ApiTest, ListFiltersAndValidatesItsQuery) {
+  const auto a = create(small_run(0.05));
+  Json b_cfg = small_run(0.05);
+  b_cfg["name"] = "Second Sine";
+  const auto b = create(b_cfg);
+  wait_done(a);
+  wait_done(b);
+  auto page = json_of(call("GET", "/api/runs?q=second"));
+  ASSERT_EQ(page["total"], 1);
+  EXPECT_EQ(page["runs"][0]["id"], b);
+  page = json_of(call("GET", "/api/runs?limit=1&sort=created_at"));
+  EXPECT_EQ(page["total"], 2);
+  EXPECT_EQ(page["runs"].size(), 1u);
+  EXPECT_EQ(page["runs"][0]["id"], a);
+  EXPECT_EQ(json_of(call("GET", "/api/runs?limit=0"))["field"], "limit");
+  EXPECT_EQ(json_of(call("GET", "/api/runs?limit=501"))["field"], "limit");
+  EXPECT_EQ(json_of(call("GET", "/api/runs?sort=-speed"))["field"], "sort");
+  EXPECT_EQ(json_of(call("GET", "/api/runs?status=done"))["field"], "status");
+  EXPECT_EQ(call("GET", "/api/runs/abc").status, 404u);
+  EXPECT_EQ(call("GET", "/api/runs/0").status, 404u);
+  EXPECT_EQ(call("PUT", "/api/runs").status, 405u);
+  EXPECT_EQ(call("GET", "/api/nothing").status, 404u);
+}
+
+TEST_F(ApiTest, QueueLimitIs503) {
+  // One worker busy with a realtime run; the queue holds 4.
+  Json rt = small_run(5.0);
+  rt["pace"] = "realtime";
+  const auto running = create(rt);
+  for (int i = 0; i < 200 && json_of(call("GET", "/api/runs/" + std::to_string(running)))["status"] != "running"; ++i)
+    std::this_thread::sleep_for(5ms);
+  for (int i = 0; i < 4; ++i) create(small_run());
+  auto r = call("POST", "/api/runs", small_run().dump());
+  EXPECT_EQ(r.status, 503u) << r.body;
+  EXPECT_EQ(json_of(call("GET", "/api/health"))["queued"], 4);
+  // Stopping a queued run ends it at once; the running one stops at its next chunk.
+  EXPECT_EQ(json_of(call("POST", "/api/runs/" + std::to_string(running + 1) + "/stop"))["status"], "stopped");
+  EXPECT_EQ(call("DELETE", "/api/runs/" + std::to_string(running)).status, 409u);
+  auto s = call("POST", "/api/runs/" + std::to_string(running) + "/stop");
+  EXPECT_EQ(s.status, 202u);
+  EXPECT_EQ(wait_done(running)["status"], "stopped");
+  EXPECT_EQ(call("POST", "/api/runs/" + std::to_string(running) + "/stop").status, 409u);
+  EXPECT_EQ(call("POST", "/api/runs/99999/stop").status, 404u);
+}
+
+TEST_F(ApiTest, LiveTuningIsValidatedAppliedAndStored) {
+  Json rt = small_run(3.0);
+  rt["pace"] = "realtime";
+  const auto id = create(rt);
+  const std::string base = "/api/runs/" + std::to_string(id);
+  for (int i = 0; i < 200 && json_of(call("GET", base))["status"] != "running"; ++i) std::this_thread::sleep_for(5ms);
+  auto bad = call("PATCH", base + "/params", R"({"k": -3})");
+  EXPECT_EQ(bad.status, 400u);
+  EXPECT_EQ(json_of(bad)["field"], "k");
+  EXPECT_EQ(json_of(call("PATCH", base + "/params", R"({"kk": 1})"))["field"], "kk");
+  EXPECT_EQ(call("PATCH", base + "/params", R"({"k": NaN})").status, 400u);
+  EXPECT_EQ(call("PATCH", base + "/params", "{}").status, 400u);
+  auto ok = call("PATCH", base + "/params", R"({"k": 31000})");
+  ASSERT_EQ(ok.status, 200u) << ok.body;
+  const Json applied = json_of(ok);
+  EXPECT_EQ(applied["applied"]["k"], 31000.0);
+  const double t = applied["t"];
+  EXPECT_GE(t, -0.05);
+  // Stored before the answer: the run detail already has it, with the run time.
+  bool found = false;
+  const Json detail = json_of(call("GET", base));
+  for (const auto& e : detail["events"])
+    if (e["kind"] == "param") {
+      found = true;
+      EXPECT_EQ(e["payload"]["name"], "k");
+      EXPECT_EQ(e["payload"]["value"], 31000.0);
+      EXPECT_EQ(e["payload"]["old"], 30515.0);
+      EXPECT_DOUBLE_EQ(e["t"].get<double>(), t);
+    }
+  EXPECT_TRUE(found) << detail["events"].dump();
+  call("POST", base + "/stop");
+  wait_done(id);
+  EXPECT_EQ(call("PATCH", base + "/params", R"({"k": 31000})").status, 409u);
+  EXPECT_EQ(call("PATCH", "/api/runs/424242/params", R"({"k": 31000})").status, 404u);
+}
+
+TEST_F(ApiTest, CompareLaysOutTable2) {
+  const auto a = create(small_run(0.1));
+  const auto b = create(small_run(0.2));
+  wait_done(a);
+  wait_done(b);
+  auto c = json_of(call("GET", "/api/compare?ids=" + std::to_string(a) + "," + std::to_string(b) + "&max_points=100"));
+  ASSERT_EQ(c["runs"].size(), 2u);
+  EXPECT_FALSE(c["runs"][0].contains("events"));
+  EXPECT_EQ(c["table"]["rows"][1]["metric"], "e_rms");
+  EXPECT_TRUE(c["table"]["rows"][1]["values"][std::to_string(b)].is_number());
+  const auto& tr = c["traces"][std::to_string(a)];
+  EXPECT_EQ(tr["channels"], Json::array({"t", "xd", "x", "e", "u"}));
+  EXPECT_LE(tr["n"].get<int>(), 100);
+  EXPECT_EQ(json_of(call("GET", "/api/compare"))["field"], "ids");
+  EXPECT_EQ(json_of(call("GET", "/api/compare?ids=1,x"))["field"], "ids");
+  EXPECT_EQ(call("GET", "/api/compare?ids=" + std::to_string(a) + ",9999").status, 404u);
+}
+
+TEST_F(ApiTest, TokenAndOriginGuardMutatingRequests) {
+  api::ApiOptions o;
+  o.token = kToken;
+  o.allow_origins = {"http://localhost:5173"};
+  start(o);
+  EXPECT_EQ(call("POST", "/api/runs", small_run().dump()).status, 401u);
+  EXPECT_EQ(call("POST", "/api/runs", small_run().dump(), {{"Authorization", "Bearer wrong-token-of-some-size"}}).status, 401u);
+  EXPECT_EQ(call("POST", "/api/runs", small_run().dump(), {{"Authorization", std::string("Bearer ") + kToken}}).status, 201u);
+  EXPECT_EQ(call("GET", "/api/runs").status, 200u) << "GETs of data are open";
+  EXPECT_EQ(call("DELETE", "/api/runs/1").status, 401u);
+  const std::map<std::string, std::string> evil{{"Authorization", std::string("Bearer ") + kToken}, {"Origin", "http://evil.example"}};
+  EXPECT_EQ(call("POST", "/api/runs", small_run().dump(), evil).status, 403u);
+  const std::map<std::string, std::string> same{{"Authorization", std::string("Bearer ") + kToken}, {"Origin", "http://127.0.0.1:8080"}};
+  EXPECT_EQ(call("POST", "/api/runs", small_run().dump(), same).status, 201u);
+  const std::map<std::string, std::string> dev{{"Authorization", std::string("Bearer ") + kToken}, {"Origin", "http://localhost:5173"}};
+  auto r = call("POST", "/api/runs", small_run().dump(), dev);
+  EXPECT_EQ(r.status, 201u);
+  bool cors = false;
+  for (auto& [k, v] : r.headers) cors = cors || (k == "Access-Control-Allow-Origin" && v == "http://localhost:5173");
+  EXPECT_TRUE(cors);
+
+  // The WebSocket check: token (header or ?token=), then Origin, then the run.
+  auto ws = [&](const std::string& target, const std::string& origin, const std::string& auth) {
+    http::Request req;
+    req.target = target;
+    http::parse_target(target, req.path, req.query);
+    req.host = "127.0.0.1:8080";
+    req.authorization = auth;
+    req.has_origin = !origin.empty();
+    req.origin = origin;
+    std::int64_t id = 0;
+    auto refusal = api_->check_websocket(req, id);
+    return refusal ? refusal->status : 101u;
+  };
+  EXPECT_EQ(ws("/api/runs/1/stream", "", ""), 401u);
+  EXPECT_EQ(ws("/api/runs/1/stream?token=" + std::string(kToken), "", ""), 101u);
+  EXPECT_EQ(ws("/api/runs/1/stream", "", std::string("Bearer ") + kToken), 101u);
+  EXPECT_EQ(ws("/api/runs/1/stream?token=" + std::string(kToken), "http://evil.example", ""), 403u);
+  EXPECT_EQ(ws("/api/runs/1/stream?token=" + std::string(kToken), "http://127.0.0.1:8080", ""), 101u);
+  EXPECT_EQ(ws("/api/runs/999/stream?token=" + std::string(kToken), "", ""), 404u);
+  EXPECT_EQ(ws("/api/runs/1/trace?token=" + std::string(kToken), "", ""), 404u);
+}
+
+TEST_F(ApiTest, StaticFilesAndPreflight) {
+  EXPECT_EQ(call("GET", "/../../etc/passwd").status, 404u);
+  EXPECT_EQ(call("POST", "/index.html").status, 405u);
+  EXPECT_EQ(call("OPTIONS", "/api/runs").status, 204u);
+  EXPECT_EQ(call("GET", "/api/runs/1/stream").status, 426u);
+}

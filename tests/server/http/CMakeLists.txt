@@ -1,0 +1,1 @@
+pealab_test(router_test router_test.cpp pealab_server)

@@ -1,0 +1,198 @@
+"""REST API of the real server: create, list, get, stop, delete, traces (json, csv, mat; full and
+decimated), compare, bad configs naming their field, body limit, static files, keep-alive."""
+import json
+import socket
+import sys
+import unittest
+
+import harness
+from harness import experiment
+
+
+class ApiTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.s = harness.Server(workers=2).start()
+        st, presets = cls.s.get("/api/presets")
+        assert st == 200
+        cls.preset = next(p for p in presets if p["id"] == "sine_1hz")["experiment"]
+        st, r = cls.s.post("/api/runs", cls.preset)
+        assert st == 201, r
+        cls.done = cls.s.wait_status(r["id"])
+
+    @classmethod
+    def tearDownClass(cls):
+        rc = cls.s.stop()
+        cls.s.cleanup()
+        assert rc == 0, rc
+
+    def test_create_get_list_delete(self):
+        run = self.done
+        self.assertEqual(run["status"], "completed")
+        self.assertEqual(run["scenario"], "sine_1hz")
+        self.assertEqual(run["samples"], 30000)
+        self.assertEqual(run["channels"][:3], ["t", "xd", "x"])
+        self.assertAlmostEqual(run["metrics"]["e_rl"], 9.018, places=2)  # README's open-loop table
+        self.assertTrue(run["created_at"].endswith("Z"))
+        st, page = self.s.get("/api/runs?scenario=sine_1hz&status=completed")
+        self.assertEqual(st, 200)
+        self.assertIn(run["id"], [r["id"] for r in page["runs"]])
+        st, r = self.s.post("/api/runs", experiment(0.1, name="to delete"))
+        self.assertEqual(st, 201)
+        self.s.wait_status(r["id"])
+        st, body, _ = self.s.request("DELETE", f"/api/runs/{r['id']}", raw=True)
+        self.assertEqual((st, body), (204, b""))
+        st, _ = self.s.get(f"/api/runs/{r['id']}")
+        self.assertEqual(st, 404)
+
+    def test_trace_json_full_and_decimated(self):
+        rid = self.done["id"]
+        st, full = self.s.get(f"/api/runs/{rid}/trace?channels=x,u")
+        self.assertEqual(st, 200)
+        self.assertEqual(full["n"], 30000)
+        self.assertFalse(full["decimated"])
+        self.assertEqual(list(full["columns"]), ["t", "x", "u"])
+        self.assertEqual(len(full["columns"]["u"]), 30000)
+        st, dec = self.s.get(f"/api/runs/{rid}/trace?channels=x&max_points=500")
+        self.assertTrue(dec["decimated"])
+        self.assertLessEqual(dec["n"], 500)
+        self.assertEqual(dec["columns"]["t"][0], full["columns"]["t"][0])
+        self.assertEqual(dec["columns"]["t"][-1], full["columns"]["t"][-1])
+        self.assertEqual(max(dec["columns"]["x"]), max(full["columns"]["x"]))
+        self.assertEqual(min(dec["columns"]["x"]), min(full["columns"]["x"]))
+        st, win = self.s.get(f"/api/runs/{rid}/trace?channels=x&from=1&to=2")
+        self.assertEqual(win["columns"]["t"][0], 1.0)
+        self.assertAlmostEqual(win["columns"]["t"][-1], 2.0, places=9)
+        self.assertEqual(win["n"], 5001)
+
+    def test_trace_csv_and_mat(self):
+        rid = self.done["id"]
+        st, body, headers = self.s.request("GET", f"/api/runs/{rid}/trace?format=csv", raw=True)
+        self.assertEqual(st, 200)
+        self.assertTrue(headers["Content-Type"].startswith("text/csv"))
+        self.assertIn("attachment", headers["Content-Disposition"])
+        lines = body.decode().splitlines()
+        self.assertEqual(lines[0], ",".join(self.done["channels"]))
+        self.assertEqual(len(lines), 30001)
+        st, body, _ = self.s.request("GET", f"/api/runs/{rid}/trace?format=csv&channels=x&max_points=100", raw=True)
+        self.assertLessEqual(len(body.decode().splitlines()), 101)
+        st, body, headers = self.s.request("GET", f"/api/runs/{rid}/trace?format=mat&channels=x,u", raw=True)
+        self.assertEqual(st, 200)
+        self.assertTrue(body.startswith(b"MATLAB 5.0 MAT-file"))
+        self.assertEqual(headers["Content-Type"], "application/x-matlab-data")
+
+    def test_compare(self):
+        st, r = self.s.post("/api/runs", experiment(0.5, name="compare me"))
+        other = self.s.wait_status(r["id"])
+        st, c = self.s.get(f"/api/compare?ids={self.done['id']},{other['id']}&max_points=200")
+        self.assertEqual(st, 200)
+        self.assertEqual([r["id"] for r in c["runs"]], [self.done["id"], other["id"]])
+        rows = {row["metric"]: row for row in c["table"]["rows"]}
+        self.assertEqual(rows["e_rms"]["unit"], "um")
+        self.assertEqual(rows["e_rms"]["values"][str(other["id"])], other["metrics"]["e_rms"])
+        for rid in (self.done["id"], other["id"]):
+            tr = c["traces"][str(rid)]
+            self.assertLessEqual(tr["n"], 200)
+            self.assertEqual(tr["channels"], ["t", "xd", "x", "e", "u"])
+
+    def test_bad_configs_name_the_field(self):
+        cases = [
+            ('{"duration": NaN}', "duration"),
+            ('{"duration": Infinity}', "duration"),
+            ('{"reference": {"type": "sine", "frequency": -Infinity}}', "reference.frequency"),
+            ('{"duration": -5}', "duration"),
+            ('{"dt": 0}', "dt"),
+            ('{"duration": 1e300}', "duration"),
+            ('{"duration": 100000, "dt": 0.000001}', "duration"),
+            ('{"duration": "5"}', "duration"),
+            ('{"backend": {"quantize": "yes"}}', "backend.quantize"),
+            ('{"controller": {"type": "olnn"}}', "controller.type"),
+            ('{"controller": {"type": "open_loop", "params": {"k": -1}}}', "controller.params.k"),
+            ('{"controller": {"type": "open_loop", "params": {"kp": 1}}}', "controller.params.kp"),
+            ('{"durration": 5}', "durration"),
+            ('{"reference": {"type": "sine", "phase": 1}}', "reference.phase"),
+            ('{"seed": -1}', "seed"),
+            ('{"pace": "turbo"}', "pace"),
+            ('{"name": 12}', "name"),
+        ]
+        for body, field in cases:
+            with self.subTest(body=body):
+                st, r = self.s.request("POST", "/api/runs", body)
+                self.assertEqual(st, 400, r)
+                self.assertEqual(r.get("field"), field, r)
+                self.assertTrue(r["error"])
+        st, r = self.s.request("POST", "/api/runs", "{")
+        self.assertEqual(st, 400)
+        self.assertNotIn("field", r)
+
+    def test_body_limit(self):
+        big = json.dumps({"name": "x" * (2 << 20)})
+        st, r = self.s.request("POST", "/api/runs", big)
+        self.assertEqual(st, 413)
+        self.assertIn("larger than", r["error"])
+        st, _ = self.s.get("/api/health")
+        self.assertEqual(st, 200, "the server is fine after a refused body")
+
+    def test_expect_100_continue(self):
+        # What curl does for bodies over 1 KiB: headers first, the body after "100 Continue".
+        body = json.dumps(self.preset, indent=12).encode()
+        self.assertGreater(len(body), 1024)
+        sock = socket.create_connection(("127.0.0.1", self.s.port), timeout=5)
+        sock.sendall((f"POST /api/runs HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                      f"Content-Length: {len(body)}\r\nExpect: 100-continue\r\n\r\n").encode())
+        first = sock.recv(4096)
+        self.assertTrue(first.startswith(b"HTTP/1.1 100 Continue"), first)
+        sock.sendall(body)
+        rest = b""
+        while b"\r\n\r\n" not in rest or not rest.rstrip().endswith(b"}"):
+            rest += sock.recv(4096)
+        sock.close()
+        self.assertIn(b"201 Created", rest)
+
+    def test_keep_alive_and_methods(self):
+        import http.client
+        conn = http.client.HTTPConnection("127.0.0.1", self.s.port, timeout=5)
+        for _ in range(3):
+            conn.request("GET", f"/api/runs/{self.done['id']}")
+            res = conn.getresponse()
+            self.assertEqual(res.status, 200)
+            res.read()
+        conn.request("PUT", "/api/runs")
+        res = conn.getresponse()
+        self.assertEqual(res.status, 405)
+        res.read()
+        conn.close()
+
+    def test_stop_and_states(self):
+        st, r = self.s.post("/api/runs", dict(experiment(20.0, name="long"), pace="realtime"))
+        rid = r["id"]
+        self.s.wait_status(rid, ("running",))
+        st, d = self.s.request("DELETE", f"/api/runs/{rid}")
+        self.assertEqual(st, 409)
+        st, r = self.s.post(f"/api/runs/{rid}/stop")
+        self.assertEqual(st, 202)
+        run = self.s.wait_status(rid)
+        self.assertEqual(run["status"], "stopped")
+        self.assertEqual([e["kind"] for e in run["events"]].count("stop"), 1)
+        st, r = self.s.post(f"/api/runs/{rid}/stop")
+        self.assertEqual(st, 409)
+        st, r = self.s.get("/api/runs/123456")
+        self.assertEqual(st, 404)
+
+    def test_static_files_and_openapi(self):
+        st, body, h = self.s.request("GET", "/", raw=True)
+        self.assertEqual(st, 200)
+        self.assertTrue(h["Content-Type"].startswith("text/html"))
+        st, body, h = self.s.request("GET", "/js/main.js", raw=True)
+        self.assertEqual(st, 200)
+        self.assertTrue(h["Content-Type"].startswith("text/javascript"))
+        for path in ("/../server/API.md", "/%2e%2e/README.md", "/js/../../README.md", "/.git/config"):
+            st, body, h = self.s.request("GET", path, raw=True)
+            self.assertEqual(st, 404, path)
+        st, doc = self.s.get("/api/openapi.json")
+        self.assertEqual(st, 200)
+        self.assertIn("/api/runs/{id}/trace", doc["paths"])
+
+
+if __name__ == "__main__":
+    unittest.main(argv=[sys.argv[0]] + [a for a in sys.argv[1:] if a.startswith("-")])
