@@ -62,13 +62,14 @@ double OlnnSmc::step(const Measurement& y, const Setpoint& r) noexcept {
   const double e = y.x - r.xd;                        // eq. (27)
   const double e_dot = vel_.derivative()[0] - r.xd_dot;
   const double sigma = p(kLambda) * e + e_dot;         // eq. (28)
-  const double sgn = sigma > 0.0 ? 1.0 : (sigma < 0.0 ? -1.0 : 0.0);
+  const double sgn = static_cast<double>((sigma > 0.0) - (sigma < 0.0));  // branch-free: sigma chatters
   const double c_hat = nn_.c_hat();
   const double u_nn = nn_.u_nn();
   const double u_smc = c_hat * (-p(kLambda) * e_dot + r.xd_ddot) - k_s_hat_ * sgn - p(kKSigma) * sigma;
   const double u = u_nn + u_smc;                       // eq. (44)
   // eq. (43): adapt outside the dead-zone; k_s_hat is used from the next sample on.
-  if (std::abs(e) > p(kDelta)) k_s_hat_ += dt_ * p(kAlpha) * (std::abs(sigma) + p(kKAlpha) * sigma);
+  const double adapt = std::abs(e) > p(kDelta) ? dt_ * p(kAlpha) : 0.0;
+  k_s_hat_ += adapt * (std::abs(sigma) + p(kKAlpha) * sigma);
 
   u_prev_ = clamp_keep_nan(u, p(kUMin), p(kUMax));
   internals_[kUNn] = u_nn;

@@ -51,6 +51,7 @@ constexpr std::array<TuneDim, 13> kOlnnSmc{{
 }};
 
 constexpr double kDivergedCost = 4.0;
+constexpr double kChatterFree = 0.1;  // V per sample
 
 // Uniform [0, 1) from the raw 64-bit engine output: identical on every platform.
 double uniform(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
@@ -115,7 +116,10 @@ double run_cost(const Experiment& exp) noexcept {
     if (u[i] <= lo + tol || u[i] >= hi - tol) ++sat;
   }
   const double sat_share = n ? static_cast<double>(sat) / static_cast<double>(n) : 0.0;
-  return std::log10(std::max(m.e_rms, 1e-7)) + 2.0 * sat_share;
+  // Chattering: a decade of sample-to-sample input jumps beyond 0.1 V (4x the largest slew the
+  // 10 Hz reference itself needs per 0.2 ms sample) costs as much as a decade of e_rms.
+  const double chatter = std::max(0.0, std::log10(std::max(m.du_max, 1e-12) / kChatterFree));
+  return std::log10(std::max(m.e_rms, 1e-7)) + 2.0 * sat_share + chatter;
 }
 
 double tuning_cost(std::string_view type, std::span<const double> params) {

@@ -5,8 +5,9 @@
 // never on thread timing).
 //
 // Objective: the mean over the paper's four sine scenarios (steady windows) of
-//   log10(e_rms / 1 um) + 2 * (share of the window the DAC is saturated),
-// a diverged run costing 3 (as if e_rms were 1 mm) plus 1.
+//   log10(e_rms / 1 um) + 2 * (share of the window the DAC is saturated)
+//     + max(0, log10(du_max / 0.1 V))   (chattering: largest input jump between samples),
+// a diverged run costing 4 (as if e_rms were 10 mm).
 // Method: random search over the controller's tuning space (log-uniform where the range spans
 // decades) with the Table 1 point as candidate 0, for half the budget; then Nelder-Mead in the
 // normalised box from the best point (restarted with a smaller simplex when it collapses) for

@@ -48,8 +48,8 @@ void add_tune_command(CLI::App& app) {
   auto opts = std::make_shared<TuneOptions>();
   auto* cmd = app.add_subcommand(
       "tune",
-      "Search a controller's gains on the common objective (mean log10 e_rms over the paper's sines, saturation "
-      "and divergence penalised): random search then Nelder-Mead; prints the preset JSON");
+      "Search a controller's gains on the common objective (mean log10 e_rms over the paper's sines; saturation, "
+      "chattering and divergence penalised): random search then Nelder-Mead; prints the preset JSON");
   cmd->add_option("--controller", opts->controller, "pid_dob, asmc or olnn_smc")->required();
   cmd->add_option("--budget", opts->budget, "objective evaluations (each: the four sine runs); same for every controller")
       ->check(CLI::Range(2, 100000));

@@ -47,7 +47,9 @@ nlohmann::json tuned_preset_json(std::string_view type, const TuneResult& r, int
           {"params", params},
           {"tuning",
            {{"method", "random search (half the budget, Table 1 first) then Nelder-Mead with restarts"},
-            {"objective", "mean over sine_0.1hz..sine_10hz of log10(e_rms/um) + 2*saturated share; diverged = 4"},
+            {"objective",
+             "mean over sine_0.1hz..sine_10hz of log10(e_rms/um) + 2*saturated share + max(0, log10(du_max/0.1 V)); "
+             "diverged = 4"},
             {"budget", budget},
             {"seed", seed},
             {"evaluations", r.evaluations},
