@@ -13,6 +13,7 @@
 #include "experiment/paper_scenarios.hpp"
 #include "json/json_body.hpp"
 #include "plant/pea_stage.hpp"
+#include "presets/presets.hpp"
 
 namespace pealab::api {
 
@@ -236,7 +237,7 @@ Response Api::controllers() const {
     for (const auto& s : info.schema) defaults[std::string(s.name)] = s.default_value;
     Json internals = Json::array();
     for (auto n : info.internal_names) internals.push_back(std::string(n));
-    Json presets = {{"paper", defaults}};
+    const Json presets = presets::presets_json(info.type);
     out.push_back({{"type", info.type}, {"label", info.label}, {"description", info.description},
                    {"params", json::to_json(info.schema)}, {"internals", internals}, {"defaults", defaults},
                    {"presets", presets}});

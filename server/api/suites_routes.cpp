@@ -1,14 +1,165 @@
-// POST /api/suites/paper and GET /api/suites/{id}.
+// POST /api/suites/paper and GET /api/suites/{id}: the paper suite (core/experiment/paper_suite)
+// queued as stored runs, then evaluated by the same core code as `pealab suite paper`.
+#include <algorithm>
+#include <cmath>
+
 #include "api/api.hpp"
+#include "experiment/paper_suite.hpp"
+#include "json/json_body.hpp"
+#include "json/suite_json.hpp"
+#include "presets/presets.hpp"
 
 namespace pealab::api {
 
-http::Response Api::create_suite(const http::Request&) const {
-  throw ApiError(501, "the paper suite is not wired yet");
+using Json = nlohmann::json;
+using http::Request;
+using http::Response;
+
+namespace {
+
+double number_or_nan(const Json& j, const char* key) {
+  auto it = j.find(key);
+  return it != j.end() && it->is_number() ? it->get<double>() : NAN;
 }
 
-http::Response Api::get_suite(std::int64_t id) const {
-  throw ApiError(404, "no suite " + std::to_string(id));
+// The stored run as the suite evaluation sees it (status, metrics, finals): exactly what the
+// worker computed, read back (JSON keeps doubles bit for bit; null stands for NaN).
+SuiteJobResult stored_result(const db::RunRow& row) {
+  SuiteJobResult r;
+  if (row.status == "completed") r.status = RunStatus::kCompleted;
+  else if (row.status == "diverged") r.status = RunStatus::kDiverged;
+  else r.status = RunStatus::kStopped;  // stopped, failed or interrupted: no result to count
+  if (row.metrics_json) {
+    const Json m = Json::parse(*row.metrics_json, nullptr, false);
+    if (m.is_object()) {
+      r.metrics.e_rl = number_or_nan(m, "e_rl");
+      r.metrics.e_rms = number_or_nan(m, "e_rms");
+      r.metrics.e_max = number_or_nan(m, "e_max");
+      r.metrics.u_rms = number_or_nan(m, "u_rms");
+      r.metrics.du_max = number_or_nan(m, "du_max");
+      r.metrics.stroke = number_or_nan(m, "stroke");
+      r.metrics.samples = m.value("samples", std::size_t{0});
+    }
+  }
+  if (row.finals_json) {
+    const Json f = Json::parse(*row.finals_json, nullptr, false);
+    if (f.is_object())
+      for (const auto& [name, v] : f.items()) r.finals.emplace_back(name, v.is_number() ? v.get<double>() : NAN);
+  }
+  return r;
+}
+
+}  // namespace
+
+Response Api::create_suite(const Request& req) const {
+  Json body = req.body.empty() ? Json::object() : json::parse_body(req.body);
+  if (!body.is_object()) throw ApiError(400, "expected an object like {\"gains\": \"both\"}");
+  for (const auto& [k, v] : body.items())
+    if (k != "gains") throw ApiError(400, "unknown field (allowed: gains)", k);
+  const Json g = body.value("gains", Json("both"));
+  if (!g.is_string() || (g != "paper" && g != "tuned" && g != "both"))
+    throw ApiError(400, "expected \"paper\", \"tuned\" or \"both\", got " + g.dump(), "gains");
+  const std::string gains = g;
+  std::vector<Gains> sets;
+  if (gains != "tuned") sets.push_back(Gains::kPaper);
+  if (gains != "paper") sets.push_back(Gains::kTuned);
+
+  std::vector<SuiteJob> jobs;
+  try {
+    jobs = paper_suite_jobs(sets, presets::tuned_lookup());
+  } catch (const std::invalid_argument& e) {
+    throw ApiError(409, std::string("cannot build the suite: ") + e.what(), "gains");
+  }
+  std::vector<runs::BatchJob> batch;
+  batch.reserve(jobs.size());
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    const SuiteJob& job = jobs[i];
+    ExperimentConfig cfg = job.config;
+    cfg.name = "paper suite: " + job.controller + " " + job.scenario + " (" + to_string(job.gains) +
+               (job.variant == kNominal ? "" : ", " + job.variant) + ")";
+    Json descriptor = {{"index", i}, {"controller", job.controller}, {"scenario", job.scenario},
+                       {"gains", to_string(job.gains)}, {"variant", job.variant}};
+    // The finals the claims need, computed by the worker from the finished experiment.
+    runs::Summarizer summarize = [job](const Experiment& exp) {
+      Json finals = Json::object();
+      for (const auto& [name, v] : summarize_suite_job(job, exp).finals) finals[name] = json::finite_or_null(v);
+      return finals;
+    };
+    batch.push_back({std::move(cfg), std::move(descriptor), std::move(summarize)});
+  }
+  std::pair<std::int64_t, std::vector<std::int64_t>> ids;
+  try {
+    ids = runs_.submit_suite("paper", gains, batch);
+  } catch (const runs::QueueFull& e) {
+    auto r = Response::error(503, e.what());
+    r.headers.emplace_back("Retry-After", "10");
+    return r;
+  }
+  auto r = Response::json(201, {{"id", ids.first}, {"run_ids", ids.second}, {"status", "running"}, {"total", jobs.size()}});
+  r.headers.emplace_back("Location", "/api/suites/" + std::to_string(ids.first));
+  return r;
+}
+
+Response Api::get_suite(std::int64_t id) const {
+  const auto suite = store_.get_suite(id);
+  if (!suite) throw ApiError(404, "no suite " + std::to_string(id));
+  const Json descriptors = Json::parse(suite->jobs_json, nullptr, false);
+  if (!descriptors.is_array()) throw ApiError(500, "suite " + std::to_string(id) + " has a damaged job list");
+
+  db::RunFilter f;
+  f.suite_id = id;
+  f.sort = "created_at";  // id order = job order (the runs were created in one transaction)
+  f.limit = 100000;
+  std::vector<db::RunRow> rows = store_.list_runs(f).runs;
+  std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
+  std::size_t done = 0;
+  Json run_ids = Json::array();
+  for (const auto& r : rows) {
+    run_ids.push_back(r.id);
+    done += db::is_terminal_status(r.status);
+  }
+  Json out = {{"id", id}, {"kind", suite->kind}, {"gains", suite->gains}, {"created_at", suite->created_at},
+              {"done", done}, {"total", descriptors.size()}, {"run_ids", run_ids}};
+  if (rows.size() != descriptors.size()) {
+    // Runs of the suite were deleted: what remains cannot make the Table.
+    out["status"] = "incomplete";
+    out["error"] = std::to_string(descriptors.size() - rows.size()) + " of the suite's runs were deleted";
+    out["rows"] = Json::array();
+    out["claims"] = Json::array();
+    return Response::json(200, out);
+  }
+  if (done < rows.size()) {
+    out["status"] = "running";
+    out["rows"] = Json::array();
+    out["claims"] = Json::array();
+    return Response::json(200, out);
+  }
+  out["status"] = "completed";
+  Json report;
+  if (suite->result_json) {
+    report = Json::parse(*suite->result_json, nullptr, false);
+  }
+  if (!report.is_object()) {
+    std::vector<SuiteJob> jobs;
+    std::vector<SuiteJobResult> results;
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const Json& d = descriptors[i];
+      SuiteJob job;
+      job.controller = d.value("controller", "");
+      job.scenario = d.value("scenario", "");
+      job.gains = parse_gains(d.value("gains", "paper")).value_or(Gains::kPaper);
+      job.variant = d.value("variant", std::string(kNominal));
+      jobs.push_back(std::move(job));
+      results.push_back(stored_result(rows[i]));
+    }
+    report = json::to_json(evaluate_paper_suite(jobs, results));
+    // Per row: the run it came from.
+    for (std::size_t i = 0; i < rows.size() && i < report["rows"].size(); ++i) report["rows"][i]["run_id"] = rows[i].id;
+    store_.set_suite_result(id, report.dump());
+  }
+  out["rows"] = report.value("rows", Json::array());
+  out["claims"] = report.value("claims", Json::array());
+  return Response::json(200, out);
 }
 
 }  // namespace pealab::api

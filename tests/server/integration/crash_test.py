@@ -32,6 +32,7 @@ class CrashTest(unittest.TestCase):
 
     def test_kill9_mid_run_then_restart(self):
         s = harness.Server(db_dir=self.dir, workers=1).start()
+        self.addCleanup(s.stop)
         st, r = s.post("/api/runs", experiment(1.0, name="done before the crash"))
         done = s.wait_status(r["id"])
         st, full_before = s.get(f"/api/runs/{done['id']}/trace")
@@ -75,6 +76,7 @@ class CrashTest(unittest.TestCase):
         total = 0
         for round_ in range(3):
             s = harness.Server(db_dir=self.dir, workers=2).start()
+            self.addCleanup(s.stop)
             for i in range(12):
                 s.post("/api/runs", experiment(10.0, name=f"r{round_}-{i}"))
             time.sleep(0.005 if round_ == 0 else rng.uniform(0.005, 0.08))
@@ -108,6 +110,7 @@ class CrashTest(unittest.TestCase):
 
     def test_sigterm_drains(self):
         s = harness.Server(db_dir=self.dir, workers=1).start()
+        self.addCleanup(s.stop)
         st, r = s.post("/api/runs", dict(experiment(30.0, name="running at SIGTERM"), pace="realtime"))
         running = r["id"]
         st, r = s.post("/api/runs", experiment(0.5, name="queued at SIGTERM"))

@@ -16,6 +16,18 @@ import time
 import urllib.parse
 
 PEALAB = os.environ.get("PEALAB_BIN", "")
+
+# Every server this process started, killed at exit whatever happened to the test.
+import atexit
+_started = set()
+
+
+@atexit.register
+def _kill_leftovers():
+    for proc in list(_started):
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
 WEB_ROOT = os.environ.get("PEALAB_WEB_ROOT", "")
 
 
@@ -48,6 +60,7 @@ class Server:
     def start(self):
         self.log = open(self.log_path, "ab")
         self.proc = subprocess.Popen(self.command(), stdout=subprocess.PIPE, stderr=self.log)
+        _started.add(self.proc)
         deadline = time.time() + 20
         while time.time() < deadline:
             line = self.proc.stdout.readline().decode()

@@ -1,0 +1,57 @@
+"""The paper suite through the real server: queued as stored runs, then rows and claims equal to
+`pealab suite paper --json` (the same core code), bad requests refused."""
+import json
+import subprocess
+import sys
+import time
+import unittest
+
+import harness
+
+
+class SuiteTest(unittest.TestCase):
+    def test_paper_suite_matches_the_cli(self):
+        with harness.Server(workers=2) as s:
+            for body, field in (({"gains": "best"}, "gains"), ({"gains": 1}, "gains"), ({"gain": "paper"}, "gain")):
+                st, r = s.post("/api/suites/paper", body)
+                self.assertEqual((st, r.get("field")), (400, field), r)
+            st, r = s.get("/api/suites/999")
+            self.assertEqual(st, 404)
+
+            st, suite = s.post("/api/suites/paper", {"gains": "paper"})
+            self.assertEqual(st, 201, suite)
+            self.assertEqual(suite["status"], "running")
+            self.assertEqual(len(suite["run_ids"]), suite["total"])
+            st, first = s.get(f"/api/suites/{suite['id']}")
+            self.assertEqual(first["total"], suite["total"])
+            deadline = time.time() + 90
+            while time.time() < deadline:
+                st, got = s.get(f"/api/suites/{suite['id']}")
+                self.assertEqual(st, 200)
+                if got["status"] == "completed":
+                    break
+                self.assertEqual(got["status"], "running")
+                self.assertEqual(got["rows"], [])
+                time.sleep(0.2)
+            self.assertEqual(got["status"], "completed")
+            self.assertEqual(got["done"], got["total"])
+            st, page = s.get(f"/api/runs?suite={suite['id']}&limit=500")
+            self.assertEqual(page["total"], suite["total"])
+            # A row links to its stored run.
+            row0 = got["rows"][0]
+            st, run = s.get(f"/api/runs/{row0['run_id']}")
+            self.assertEqual((run["controller"], run["scenario"]), (row0["controller"], row0["scenario"]))
+            st, again = s.get(f"/api/suites/{suite['id']}")
+            self.assertEqual(again, got, "the evaluated result is cached")
+
+        cli = json.loads(subprocess.run([harness.PEALAB, "suite", "paper", "--gains", "paper", "--json"],
+                                        capture_output=True, text=True, check=True, timeout=120).stdout)
+        rows = [{k: v for k, v in r.items() if k != "run_id"} for r in got["rows"]]
+        self.assertEqual(len(rows), len(cli["rows"]))
+        for a, b in zip(rows, cli["rows"]):
+            self.assertEqual(a, b)
+        self.assertEqual(got["claims"], cli["claims"])
+
+
+if __name__ == "__main__":
+    unittest.main(argv=[sys.argv[0]] + [a for a in sys.argv[1:] if a.startswith("-")])
