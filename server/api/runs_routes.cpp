@@ -133,7 +133,8 @@ std::vector<std::string> Api::channel_names(const db::RunRow& row) const {
     for (auto& c : stored) names.push_back(c.name);
     return names;
   }
-  if (auto live = runs_.find(row.id); live && live->state() != runs::LiveState::kQueued) return live->channel_names();
+  if (auto live = runs_.find(row.id); live && live->state() != runs::LiveState::kQueued && !live->channel_names().empty())
+    return live->channel_names();
   // Not run yet: what Experiment records for this controller (fixed channels, then internals).
   std::vector<std::string> names{"t", "xd", "x", "x_true", "u", "e", "d"};
   static_assert(Experiment::kFixedChannels == 7, "keep this list in step with Experiment's channels");
@@ -241,7 +242,9 @@ TraceTable Api::window(const db::RunRow& row, const std::vector<std::string>& na
   // Running: what the worker has published so far.
   const std::size_t n = static_cast<std::size_t>(live->published());
   const auto& all = live->channel_names();
-  const double* t = live->columns()[static_cast<std::size_t>(std::find(all.begin(), all.end(), "t") - all.begin())];
+  if (all.empty() || all[0] != "t")  // it failed before recording anything
+    throw ApiError(409, "run " + std::to_string(row.id) + " has no samples");
+  const double* t = live->columns()[0];
   const auto [b, e] = time_window(std::span<const double>(t, n), from, to);
   return live_rows(*live, names, b, e);
 }

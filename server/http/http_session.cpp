@@ -15,6 +15,16 @@ namespace bhttp = boost::beast::http;
 namespace net = boost::asio;
 
 namespace {
+// The request target as logged: token values never reach the log.
+std::string redact(std::string target) {
+  for (std::size_t p = target.find("token="); p != std::string::npos; p = target.find("token=", p + 1)) {
+    if (p > 0 && target[p - 1] != '?' && target[p - 1] != '&') continue;
+    const std::size_t b = p + 6, e = std::min(target.find('&', b), target.size());
+    target.replace(b, e - b, "***");
+  }
+  return target;
+}
+
 std::string header(const bhttp::request_header<>& h, bhttp::field f) {
   auto it = h.find(f);
   return it == h.end() ? std::string() : std::string(it->value());
@@ -52,7 +62,7 @@ void HttpSession::on_header(beast::error_code ec, std::size_t) {
   if (ec) return fail(*ctx_->log, ec, "read header");
   const auto& h = parser_->get();
   method_ = std::string(h.method_string());
-  target_ = std::string(h.target());
+  target_ = redact(std::string(h.target()));
   version_ = h.version();
   if (const auto len = parser_->content_length(); len && *len > ctx_->limits.max_body)
     return send(Response::error(413, "request body of " + std::to_string(*len) + " bytes is larger than the limit of " +

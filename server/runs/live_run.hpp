@@ -106,13 +106,16 @@ class LiveRun {
   void request_stop() noexcept { stop_requested_.store(true, std::memory_order_release); }
   bool stop_requested() const noexcept { return stop_requested_.load(std::memory_order_acquire); }
 
-  /// Queues a validated change for the worker. False if the run is no longer running (then
-  /// `done` is not called).
-  bool enqueue_change(PendingChange change) {
+  /// Changes that may wait for the next chunk; beyond, a change is refused (429).
+  static constexpr std::size_t kMaxPending = 64;
+  enum class Enqueued { kOk, kNotRunning, kBusy };
+  /// Queues a validated change for the worker (`done` is called later only when kOk).
+  Enqueued enqueue_change(PendingChange change) {
     std::lock_guard lock(mutex_);
-    if (state_.load(std::memory_order_relaxed) != LiveState::kRunning || final_) return false;
+    if (state_.load(std::memory_order_relaxed) != LiveState::kRunning || final_) return Enqueued::kNotRunning;
+    if (pending_.size() >= kMaxPending) return Enqueued::kBusy;
     pending_.push_back(std::move(change));
-    return true;
+    return Enqueued::kOk;
   }
 
  private:

@@ -261,8 +261,13 @@ void RunManager::set_params(std::int64_t id, const Json& params, std::function<v
     return done({400, std::move(body)});
   }
   change.done = done;
-  if (!run->enqueue_change(std::move(change)))
-    return done({409, {{"error", "run " + std::to_string(id) + " is " + run->status() + ", not running"}}});
+  switch (run->enqueue_change(std::move(change))) {
+    case LiveRun::Enqueued::kOk: return;
+    case LiveRun::Enqueued::kBusy:
+      return done({429, {{"error", "too many changes waiting for the run's next chunk; slow down"}}});
+    case LiveRun::Enqueued::kNotRunning:
+      return done({409, {{"error", "run " + std::to_string(id) + " is " + run->status() + ", not running"}}});
+  }
 }
 
 void RunManager::worker_loop() {

@@ -56,6 +56,16 @@ class TokenAndOrigin(unittest.TestCase):
         self.assertEqual(ws.recv_json()["type"], "hello")
         ws.close()
 
+    def test_the_token_never_reaches_the_log(self):
+        st, _ = self.s.get(f"/api/runs?token={TOKEN}&limit=1")
+        self.assertEqual(st, 200)
+        ws = self.s.ws(f"/api/runs/{self.rid}/stream?token={TOKEN}")
+        ws.messages()
+        time.sleep(0.3)
+        log = open(self.s.log_path).read()
+        self.assertIn("path=/api/runs?token=***&limit=1", log)
+        self.assertNotIn(TOKEN, log)
+
     def test_origin_checks(self):
         path = f"/api/runs/{self.rid}/stream?token={TOKEN}"
         with self.assertRaises(harness.WebSocketError) as cm:
