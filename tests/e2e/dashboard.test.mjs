@@ -20,7 +20,6 @@ function log(...args) { console.log('   ', ...args); }
 async function shot(name, opts = {}) {
   const file = path.join(OUT, `${name}.png`);
   await page.screenshot({ path: file, fullPage: opts.fullPage !== false });
-  if (opts.docs && process.env.PEALAB_E2E_DOCS) fs.copyFileSync(file, path.join(process.env.PEALAB_E2E_DOCS, `${name}.png`));
   return file;
 }
 
@@ -276,7 +275,10 @@ test('compare two runs and read their metrics from the table', async () => {
     for (const m of ['e_rl', 'e_rms', 'e_max']) {
       const cell = page.locator(`#metrics-table td[data-run="${id}"][data-metric="${m}"]`);
       const shown = (await cell.evaluate((td) => td.firstChild.textContent)).trim();
-      assert.equal(Number(shown), Number(d.metrics[m].toFixed(4)), `run ${id} ${m}: table ${shown}, server ${d.metrics[m]}`);
+      // 4 decimals as Table 2 prints them, 3 significant digits below 0.01.
+      const v = d.metrics[m];
+      const want = Math.abs(v) < 0.01 ? Number(v.toPrecision(3)) : Number(v.toFixed(4));
+      assert.equal(Number(shown), want, `run ${id} ${m}: table ${shown}, server ${v}`);
     }
     log(`run ${id} (${d.controller}): e_RL ${d.metrics.e_rl.toFixed(4)} %, e_rms ${d.metrics.e_rms.toFixed(4)} um`);
   }
@@ -316,7 +318,7 @@ test('compare view of three 10 s runs: page load (printed, not asserted)', async
   console.log(`# ${line}`);
   fs.appendFileSync(path.join(OUT, 'timings.txt'), `${line}\n${times.map((t) => JSON.stringify(t)).join('\n')}\n`);
   await page.waitForTimeout(200);
-  await shot('compare', { docs: true });
+  await shot('compare');
 });
 
 test('paper suite: one button, progress, Table 2 with the paper beside ours, claims with verdicts', async (t) => {

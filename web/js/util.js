@@ -47,10 +47,13 @@ export function fmt(v, digits = 4) {
   return Number(v.toPrecision(digits)).toString();
 }
 
-/** Fixed decimals the way the paper prints Table 2 (4 decimals). */
+/**
+ * Table 2 style: 4 decimals as the paper prints them, but 3 significant digits below 0.01 so a
+ * nanometre-level e_rms does not collapse to 0.0002.
+ */
 export function fixed(v, decimals = 4) {
   if (v === null || v === undefined || typeof v !== 'number' || !Number.isFinite(v)) return '—';
-  if (v !== 0 && Math.abs(v) < 10 ** -decimals) return v.toExponential(1);
+  if (v !== 0 && Math.abs(v) < 0.01) return v.toPrecision(3);
   return v.toFixed(decimals);
 }
 

@@ -235,7 +235,7 @@ function renderMetrics(box, runs, table, color) {
             const pv = withPaper ? paperValue(m, r.scenario, r.controller) : undefined;
             return h('td.num', { class: best !== null && v === best ? 'best' : undefined, dataset: { run: String(r.id), metric: m }, title: `run #${r.id}` },
               m === 'samples' ? fmt(v, 9) : fixedOrFmt(v),
-              pv !== undefined && pv !== null ? h('div.paper', `paper ${fixed(pv, 4)}`) : null);
+              pv !== undefined && pv !== null ? h('div.paper', `paper ${pv.toFixed(4)}`) : null);
           })));
         first = false;
       }
@@ -250,7 +250,7 @@ function renderMetrics(box, runs, table, color) {
 
 function fixedOrFmt(v) {
   if (typeof v !== 'number' || !Number.isFinite(v)) return '—';
-  return Math.abs(v) >= 1e-4 && Math.abs(v) < 1e5 ? v.toFixed(4) : fmt(v, 4);
+  return Math.abs(v) < 1e5 ? fixed(v, 4) : fmt(v, 4);
 }
 
 function renderBars(box, runs, color, label) {

@@ -156,7 +156,7 @@ function table2(s, rows, gains, opt = {}) {
           h('td.num', { class: best !== null && v === best ? 'best' : undefined, dataset: opt.perturbed ? { perturbed: c } : { controller: c, scenario: scen, metric }, title: bad ? `run ${r.status}` : undefined },
             r && r.run_id ? h('a', { href: `#/live/${r.run_id}`, title: `run #${r.run_id}` }, fixed(v, 4)) : fixed(v, 4),
             bad ? h('span.badge.status-diverged', { style: { marginLeft: '4px' } }, r.status) : null),
-          h('td.num.paper', pv === null || pv === undefined ? '—' : fixed(pv, 4)),
+          h('td.num.paper', pv === null || pv === undefined ? '—' : opt.perturbed ? fixed(pv, 4) : pv.toFixed(4)),
         ];
       })));
     lastMetric = metric;
