@@ -1,5 +1,6 @@
 #include "experiment/experiment.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -45,7 +46,6 @@ Experiment::Experiment(const ExperimentConfig& cfg)
       controller_(make_controller(cfg.controller)),
       reference_(cfg.reference),
       trace_(channel_names(*controller_), static_cast<std::size_t>(cfg.total_steps())),
-      row_(trace_.channels().size(), 0.0),
       settle_steps_(cfg.settle_steps()),
       total_steps_(cfg.total_steps()) {
   // PLANT.md §3: at rest in equilibrium for the held voltage DAC(xd(t_first) k/a).
@@ -54,6 +54,7 @@ Experiment::Experiment(const ExperimentConfig& cfg)
   const double u_hold = backend_->dac(reference_.at(t_first).xd * p[PeaStage::kK] / p[PeaStage::kA]);
   backend_->reset(cfg_.seed, u_hold);
   controller_->reset(cfg_.dt, u_hold);
+  for (std::size_t i = 0; i < trace_.channels().size(); ++i) columns_.push_back(trace_.column_data(i));
   if (total_steps_ == 0) status_ = RunStatus::kCompleted;
 }
 
@@ -76,17 +77,19 @@ RunStatus Experiment::advance(std::int64_t max_steps) noexcept {
     double d = 0.0;
     for (const auto& dist : cfg_.disturbances)
       if (t >= dist.time) d += dist.amplitude;
-    row_[0] = t;
-    row_[1] = r.xd;
-    row_[2] = y;
-    row_[3] = backend_->true_position();
-    row_[4] = u;
-    row_[5] = y - r.xd;  // e = x - xd, measured (paper eq. 50)
-    row_[6] = d;
+    const auto n = static_cast<std::size_t>(done_);  // the trace holds every sample: row n
+    double* const* col = columns_.data();
+    col[0][n] = t;
+    col[1][n] = r.xd;
+    col[2][n] = y;
+    col[3][n] = backend_->true_position();
+    col[4][n] = u;
+    col[5][n] = y - r.xd;  // e = x - xd, measured (paper eq. 50)
+    col[6][n] = d;
     const auto internals = controller_->internals();
-    for (std::size_t j = 0; j < internals.size() && kFixedChannels + j < row_.size(); ++j)
-      row_[kFixedChannels + j] = internals[j];
-    trace_.push(row_);
+    const std::size_t n_int = std::min(internals.size(), columns_.size() - kFixedChannels);
+    for (std::size_t j = 0; j < n_int; ++j) col[kFixedChannels + j][n] = internals[j];
+    trace_.commit_row();
     backend_->advance(cfg_.dt, d);                            // 5. integrate the sample
     ++done_;
     if (!backend_->healthy()) { diverge("plant state is not finite"); break; }

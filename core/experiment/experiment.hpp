@@ -67,7 +67,7 @@ class Experiment {
   std::unique_ptr<Controller> controller_;
   Reference reference_;
   TraceRecorder trace_;
-  std::vector<double> row_;  // one row of the trace, reused
+  std::vector<double*> columns_;  // trace storage of each channel, resolved once
   std::int64_t settle_steps_, total_steps_;
   std::int64_t done_ = 0;
   RunStatus status_ = RunStatus::kRunning;

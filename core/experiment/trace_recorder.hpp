@@ -20,6 +20,14 @@ class TraceRecorder {
     ++size_;
   }
 
+  /// Real-time: writable storage of channel i, for the loop that owns the recorder; values
+  /// written at index size() become visible with commit_row().
+  double* column_data(std::size_t i) noexcept { return data_.data() + i * capacity_; }
+  /// Real-time: marks the row at index size() as written. Ignored when full.
+  void commit_row() noexcept {
+    if (size_ < capacity_) ++size_;
+  }
+
   std::size_t size() const noexcept { return size_; }
   std::size_t capacity() const noexcept { return capacity_; }
   const std::vector<std::string>& channels() const noexcept { return names_; }
