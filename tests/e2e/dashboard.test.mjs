@@ -322,20 +322,13 @@ test('compare view of three 10 s runs: page load (printed, not asserted)', async
 });
 
 test('paper suite: one button, progress, Table 2 with the paper beside ours, claims with verdicts', async (t) => {
-  // A server without the suite endpoint says 501: skipped with that reason, not passed.
-  const probe = await fetch(`${server.url}/api/suites/0`);
-  if (probe.status === 501) { t.skip('GET /api/suites answers 501 (not implemented by this server)'); return; }
   await go('#/suite');
   await page.waitForSelector('#run-suite');
   await page.selectOption('#suite-gains', 'paper');
   const t0 = Date.now();
   const resP = page.waitForResponse((r) => r.url().endsWith('/api/suites/paper') && r.request().method() === 'POST');
-  expected = [/status of 501/];
   await page.click('#run-suite');
   const res = await resP;
-  await page.waitForTimeout(100);
-  expected = [];
-  if (res.status() === 501) { t.skip('POST /api/suites/paper answers 501 (not implemented by this server)'); return; }
   assert.equal(res.status(), 201, `POST /api/suites/paper: ${res.status()} ${await res.text()}`);
   await page.waitForSelector('main[data-ready="suite"]', { timeout: 90000 });
   log(`suite finished in the browser after ${Date.now() - t0} ms`);

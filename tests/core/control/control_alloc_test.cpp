@@ -2,24 +2,11 @@
 // including live parameter changes between steps.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
 #include "experiment/experiment.hpp"
 #include "experiment/paper_scenarios.hpp"
+#include "support/counting_allocator.hpp"
 
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+using pealab::testing::g_allocations;
 
 namespace pealab {
 namespace {

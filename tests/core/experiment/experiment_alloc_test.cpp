@@ -2,36 +2,14 @@
 // idea) wraps Experiment::advance().
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
 #include "experiment/experiment.hpp"
 #include "experiment/paper_scenarios.hpp"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#include "support/counting_allocator.hpp"
 
 namespace pealab {
 namespace {
 
-class AllocationGuard {
- public:
-  AllocationGuard() : start_(g_allocations.load()) {}
-  long count() const { return g_allocations.load() - start_; }
-
- private:
-  long start_;
-};
+using testing::AllocationGuard;
 
 TEST(ExperimentAllocations, GuardCountsAllocations) {
   AllocationGuard guard;
