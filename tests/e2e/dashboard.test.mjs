@@ -20,6 +20,10 @@ function log(...args) { console.log('   ', ...args); }
 async function shot(name, opts = {}) {
   const file = path.join(OUT, `${name}.png`);
   await page.screenshot({ path: file, fullPage: opts.fullPage !== false });
+  // Every view we photograph must not leak a JavaScript placeholder into the page text.
+  const text = await page.evaluate(() => document.body.innerText);
+  const leak = /(^|[^\w.])(null|undefined|NaN|\[object Object\])($|[^\w])/m.exec(text);
+  assert.equal(leak, null, `view "${name}" shows "${leak && leak[2]}" near: ${leak && text.slice(Math.max(0, leak.index - 60), leak.index + 60)}`);
   return file;
 }
 

@@ -435,7 +435,8 @@ export async function mount(root, route) {
     const refText = ref.type === 'multisine'
       ? `multisine ${(ref.tones || []).map((t) => `${t.amplitude} µm @ ${t.frequency} Hz`).join(' + ')} about ${ref.offset} µm`
       : ref.type === 'sine' || ref.type === 'triangle' ? `${ref.type} ${ref.amplitude} µm @ ${ref.frequency} Hz about ${ref.offset} µm` : ref.type;
-    infoPanel.append(h('h2', 'Run'), h('dl.kv',
+    // (Element.append would print a null child as the text "null": skip the absent ones.)
+    infoPanel.append(...[h('h2', 'Run'), h('dl.kv',
       h('dt', 'reference'), h('dd', refText || '—'),
       h('dt', 'duration'), h('dd', `${c.duration} s (+${c.settle} s settle), dt ${c.dt} s`),
       h('dt', 'disturbances'), h('dd', (c.disturbances || []).length ? c.disturbances.map((x) => `${x.amplitude} µm step @ ${x.time} s`).join(', ') : 'none'),
@@ -448,7 +449,7 @@ export async function mount(root, route) {
           h('dl.kv', Object.entries(d.finals).map(([k, v]) => [h('dt', k), h('dd', typeof v === 'number' ? fmt(v, 6) : JSON.stringify(v))])))
         : null,
       h('details', { style: { marginTop: '8px' } }, h('summary.small', 'Controller parameters'),
-        h('dl.kv', Object.entries((c.controller && c.controller.params) || {}).map(([k, v]) => [h('dt', k), h('dd', fmt(v, 6))]))));
+        h('dl.kv', Object.entries((c.controller && c.controller.params) || {}).map(([k, v]) => [h('dt', k), h('dd', fmt(v, 6))])))].filter(Boolean));
     if (d.metrics && !state.final) renderMetrics(d.metrics, d.error);
   }
 
