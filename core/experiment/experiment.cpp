@@ -55,6 +55,10 @@ Experiment::Experiment(const ExperimentConfig& cfg)
   backend_->reset(cfg_.seed, u_hold);
   controller_->reset(cfg_.dt, u_hold);
   for (std::size_t i = 0; i < trace_.channels().size(); ++i) columns_.push_back(trace_.column_data(i));
+  // "from t_k >= time on", decided on the integer sample index: k dt in floating point can land
+  // a hair below `time` (e.g. 0.0098 = 49 x 0.0002 evaluates to 0.009799999...).
+  for (const auto& dist : cfg_.disturbances)
+    disturbances_.push_back({static_cast<std::int64_t>(std::ceil(dist.time / cfg_.dt - 1e-9)), dist.amplitude});
   if (total_steps_ == 0) status_ = RunStatus::kCompleted;
 }
 
@@ -67,7 +71,8 @@ bool Experiment::diverge(const char* why) noexcept {
 RunStatus Experiment::advance(std::int64_t max_steps) noexcept {
   const auto& lim = cfg_.limits;
   for (std::int64_t i = 0; i < max_steps && status_ == RunStatus::kRunning; ++i) {
-    const double t = static_cast<double>(done_ - settle_steps_) * cfg_.dt;
+    const std::int64_t k = done_ - settle_steps_;
+    const double t = static_cast<double>(k) * cfg_.dt;
     const double y = backend_->read();                        // 1. measure
     const Setpoint r = reference_.at(t);
     const double u_cmd = controller_->step({t, y}, r);        // 2. control
@@ -75,8 +80,8 @@ RunStatus Experiment::advance(std::int64_t max_steps) noexcept {
     if (std::abs(u_cmd) > lim.max_abs_u_cmd) { diverge("controller output beyond limits.max_abs_u_cmd"); break; }
     const double u = backend_->write(u_cmd);                  // 3-4. DAC, hysteresis jump
     double d = 0.0;
-    for (const auto& dist : cfg_.disturbances)
-      if (t >= dist.time) d += dist.amplitude;
+    for (const auto& dist : disturbances_)
+      if (k >= dist.first_sample) d += dist.amplitude;
     const auto n = static_cast<std::size_t>(done_);  // the trace holds every sample: row n
     double* const* col = columns_.data();
     col[0][n] = t;

@@ -68,6 +68,11 @@ class Experiment {
   Reference reference_;
   TraceRecorder trace_;
   std::vector<double*> columns_;  // trace storage of each channel, resolved once
+  struct StepDisturbance {
+    std::int64_t first_sample;  // sample index k (t_k = k dt) from which it acts
+    double amplitude;
+  };
+  std::vector<StepDisturbance> disturbances_;
   std::int64_t settle_steps_, total_steps_;
   std::int64_t done_ = 0;
   RunStatus status_ = RunStatus::kRunning;

@@ -33,7 +33,8 @@ Metrics compute_metrics(std::span<const double> t, std::span<const double> xd,
   // eq. (50): A is "the stroke of the reference"; half its peak-to-peak range equals a sine's
   // amplitude, which is what the paper's open-loop column fits (PLANT.md §4).
   m.stroke = 0.5 * (xd_hi - xd_lo);
-  m.e_rl = m.stroke > 0.0 ? 100.0 * m.e_max / m.stroke : NAN;  // undefined for a constant xd
+  // Undefined for a constant xd (a stroke below 1 fm is rounding noise, not a stroke).
+  m.e_rl = m.stroke > 1e-9 ? 100.0 * m.e_max / m.stroke : NAN;
   return m;
 }
 

@@ -10,6 +10,7 @@ namespace {
 double relax(double w0, double s_Ad, double k, double L) noexcept {
   if (k == 0.0) return w0 + s_Ad * L;
   const double w_inf = s_Ad / k;
+  if (w_inf == w0) return w0;  // at the fixed point (also avoids 0 * inf for k < 0)
   return w0 - (w_inf - w0) * std::expm1(-k * L);
 }
 }  // namespace

@@ -1,5 +1,8 @@
 #include "plant/pea_stage.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 namespace pealab {
 
 namespace {
@@ -21,7 +24,7 @@ constexpr std::array<ParamSpec, PeaStage::kParamCount> kSchema{{
     {"x_min", "um", 0.0, -1e4, 1e4, "ADC (sensor) range, low end"},
     {"x_max", "um", 20.0, -1e4, 1e4, "ADC (sensor) range, high end"},
     {"adc_bits", "bit", 16.0, 1.0, 32.0, "ADC resolution"},
-    {"nsub", "-", 1.0, 1.0, 100.0, "RK4 substeps per sample (1 is accurate to ~1e-8 um, PLANT.md §2)"},
+    {"nsub", "-", 1.0, 1.0, 100.0, "minimum RK4 substeps per sample (1 is accurate to ~1e-8 um, PLANT.md §2); more are used when the fastest pole times the substep exceeds 0.1"},
 }};
 }  // namespace
 
@@ -40,8 +43,22 @@ PeaStage::PeaStage(const Params& p) noexcept
       inv_tau1_(1.0 / p[kTau1]),
       inv_tau2_(1.0 / p[kTau2]),
       nsub_(static_cast<int>(p[kNsub])),
+      fastest_pole_(fastest_pole(p)),
       hysteresis_(p[kBwA], p[kBwB], p[kBwG], p[kA] / p[kK]) {
   if (nsub_ < 1) nsub_ = 1;
+}
+
+double PeaStage::fastest_pole(const Params& p) noexcept {
+  // Roots of m s^2 + b s + k: |lambda| = sqrt(k/m) when complex, (b + sqrt(b^2 - 4mk))/2m when real.
+  const double disc = p[kB] * p[kB] - 4.0 * p[kM] * p[kK];
+  const double linear = disc < 0.0 ? std::sqrt(p[kK] / p[kM]) : (p[kB] + std::sqrt(disc)) / (2.0 * p[kM]);
+  return std::max({linear, 1.0 / p[kTau1], 1.0 / p[kTau2]});
+}
+
+int PeaStage::substeps(const Params& p, double h) noexcept {
+  const double need = std::ceil(fastest_pole(p) * h / kMaxPoleStep);
+  const double n = std::max(p[kNsub], need);
+  return n > 1e9 ? 1000000000 : std::max(1, static_cast<int>(n));
 }
 
 void PeaStage::reset_equilibrium(double u) noexcept {
@@ -67,8 +84,12 @@ PeaStage::State PeaStage::rhs(const State& s, double d) const noexcept {
 
 // Classical RK4 with u, w and d held over the sample (PLANT.md §2 step 5).
 void PeaStage::integrate(double h_total, double d) noexcept {
-  const double h = h_total / nsub_;
-  for (int i = 0; i < nsub_; ++i) {
+  if (h_total != h_cached_) {  // a stiff plant or a long sample gets more substeps
+    h_cached_ = h_total;
+    n_cached_ = substeps(p_, h_total);
+  }
+  const double h = h_total / n_cached_;
+  for (int i = 0; i < n_cached_; ++i) {
     const State k1 = rhs(s_, d);
     const State k2 = rhs(s_ + 0.5 * h * k1, d);
     const State k3 = rhs(s_ + 0.5 * h * k2, d);

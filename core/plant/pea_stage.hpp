@@ -46,6 +46,13 @@ class PeaStage {
   /// Static gain dp = a/k (um/V).
   double static_gain() const noexcept { return dp_; }
 
+  /// Magnitude of the fastest pole (rad/s) of the linear dynamics and creep.
+  static double fastest_pole(const Params& p) noexcept;
+  /// RK4 substeps used for a sample of length h: at least `nsub`, and enough that
+  /// |lambda_max| h / n <= kMaxPoleStep (RK4 is then accurate; PLANT.md's default has 0.035).
+  static int substeps(const Params& p, double h) noexcept;
+  static constexpr double kMaxPoleStep = 0.1;
+
  private:
   using State = Eigen::Vector4d;  // x, v, z1, z2
   State rhs(const State& s, double d) const noexcept;
@@ -53,6 +60,9 @@ class PeaStage {
   Params p_;
   double dp_, inv_m_, inv_tau1_, inv_tau2_;
   int nsub_;
+  double fastest_pole_;
+  double h_cached_ = 0.0;  // substeps are computed once per sample length
+  int n_cached_ = 1;
   BoucWenHysteresis hysteresis_;
   State s_ = State::Zero();
   double u_ = 0.0;

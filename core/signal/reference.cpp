@@ -68,8 +68,10 @@ Setpoint Reference::eval(double t) const noexcept {
     case T::kSamples: {  // held between samples; derivatives from central differences of the samples
       const auto n = c.values.size();
       if (n == 0) return {};
-      std::size_t i = static_cast<std::size_t>(t / c.sample_dt);
-      if (i >= n) i = n - 1;
+      // t is k*dt in floating point: a relative nudge keeps k*dt == i*sample_dt on sample i.
+      const double pos = t / c.sample_dt * (1.0 + 1e-12);
+      if (pos >= static_cast<double>(n - 1)) return {c.values[n - 1], 0.0, 0.0};  // held at the end
+      const auto i = static_cast<std::size_t>(pos);
       const auto val = [&](std::ptrdiff_t j) {
         if (j < 0) j = 0;
         if (j >= static_cast<std::ptrdiff_t>(n)) j = static_cast<std::ptrdiff_t>(n) - 1;

@@ -57,7 +57,9 @@ void add_bench_command(CLI::App& app) {
   auto opts = std::make_shared<BenchOptions>();
   auto* cmd = app.add_subcommand("bench", "Nanoseconds per control step of each controller on the simulated stage");
   cmd->add_option("--repeats", opts->repeats, "repeats per controller (the median is printed)")->check(CLI::Range(1, 1000));
-  cmd->add_option("--duration", opts->duration, "simulated seconds per repeat")->check(CLI::Range(0.01, 1000.0));
+  cmd->add_option("--duration", opts->duration, "simulated seconds per repeat")->check(CLI::Range(0.01, 1000.0))
+      ->check(CLI::Validator([](std::string& s) { return std::isfinite(std::stod(s)) ? std::string() : "not a finite number: " + s; },
+                             "FINITE"));
   cmd->add_option("--gains", opts->gains, "paper (Table 1) or tuned presets")->check(CLI::IsMember({"paper", "tuned"}));
   cmd->callback([opts] {
     const int rc = run(*opts);

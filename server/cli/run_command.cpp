@@ -1,4 +1,5 @@
 // pealab run CONFIG.json [--trace out.csv]: one experiment, headless; prints one JSON object.
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -22,6 +23,7 @@ std::string read_all(const std::string& path) {
     os << std::cin.rdbuf();
     return os.str();
   }
+  if (std::filesystem::is_directory(path)) throw json::ConfigError("", "'" + path + "' is a directory, not a config file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw json::ConfigError("", "cannot read config file '" + path + "'");
   std::ostringstream os;
@@ -37,6 +39,15 @@ int run(const RunOptions& o) {
     std::cerr << "pealab run: bad config: " << e.what() << "\n";
     return kExitBadInput;
   }
+  // Open the trace file before running, so a bad path costs no run.
+  std::ofstream trace_file;
+  if (!o.trace.empty()) {
+    trace_file.open(o.trace);
+    if (!trace_file) {
+      std::cerr << "pealab run: cannot write trace file '" << o.trace << "'\n";
+      return kExitBadInput;
+    }
+  }
   Experiment exp(cfg);
   exp.run();
   nlohmann::json out = {{"name", cfg.name},
@@ -44,22 +55,18 @@ int run(const RunOptions& o) {
                         {"metrics", json::to_json(exp.metrics())},
                         {"steps", exp.steps_done()}};
   if (exp.status() == RunStatus::kDiverged) out["reason"] = exp.divergence_reason();
-  if (!o.trace.empty()) {
-    std::ofstream f(o.trace);
-    if (!f) {
-      std::cerr << "pealab run: cannot write trace file '" << o.trace << "'\n";
-      return 1;
-    }
+  std::cout << out.dump() << "\n";
+  if (trace_file.is_open()) {
     const auto& tr = exp.trace();
     std::vector<std::span<const double>> cols;
     for (std::size_t i = 0; i < tr.channels().size(); ++i) cols.push_back(tr.channel(i));
-    json::write_csv(f, tr.channels(), cols);
-    if (!f) {
+    json::write_csv(trace_file, tr.channels(), cols);
+    trace_file.close();  // buffered output fails only here (e.g. a full disk)
+    if (!trace_file) {
       std::cerr << "pealab run: error writing trace file '" << o.trace << "'\n";
       return 1;
     }
   }
-  std::cout << out.dump() << "\n";
   return 0;
 }
 }  // namespace

@@ -33,6 +33,7 @@ int run(const TuneOptions& o) {
   if (!o.out.empty()) {
     std::ofstream f(o.out);
     f << doc.dump(2) << "\n";
+    f.close();  // buffered output fails only here (e.g. a full disk)
     if (!f) {
       std::cerr << "pealab tune: cannot write '" << o.out << "'\n";
       return 1;
@@ -53,7 +54,8 @@ void add_tune_command(CLI::App& app) {
   cmd->add_option("--controller", opts->controller, "pid_dob, asmc or olnn_smc")->required();
   cmd->add_option("--budget", opts->budget, "objective evaluations (each: the four sine runs); same for every controller")
       ->check(CLI::Range(2, 100000));
-  cmd->add_option("--seed", opts->seed, "random seed (same seed and budget: same preset)");
+  cmd->add_option("--seed", opts->seed, "random seed (same seed and budget: same preset)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--threads", opts->threads, "worker threads (0 = all cores)");
   cmd->add_option("--out", opts->out, "also write the preset to this file (e.g. server/presets/tuned/TYPE.json)");
   cmd->callback([opts] {

@@ -213,14 +213,20 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
       throw ConfigError("backend.plant.u_max", "must be greater than u_min (" + num(p[PeaStage::kUMin]) + ")");
     if (p[PeaStage::kXMax] <= p[PeaStage::kXMin])
       throw ConfigError("backend.plant.x_max", "must be greater than x_min (" + num(p[PeaStage::kXMin]) + ")");
-    if (p[PeaStage::kBwB] + p[PeaStage::kBwG] <= 0.0)
-      throw ConfigError("backend.plant.bw_G", "bw_B + bw_G must be positive (a bounded hysteresis loop)");
+    if (std::abs(p[PeaStage::kBwG]) > p[PeaStage::kBwB] || (p[PeaStage::kBwB] == 0.0 && p[PeaStage::kBwA] > 0.0))
+      throw ConfigError("backend.plant.bw_G", "|bw_G| = " + num(std::abs(p[PeaStage::kBwG])) +
+                                                  " must not exceed bw_B = " + num(p[PeaStage::kBwB]) +
+                                                  ", and bw_B must be positive (a bounded hysteresis loop)");
     if (p[PeaStage::kG1] + p[PeaStage::kG2] >= 1.0)
       throw ConfigError("backend.plant.creep_g2", "creep_g1 + creep_g2 must be below 1");
     for (std::size_t i : {std::size_t{PeaStage::kDacBits}, std::size_t{PeaStage::kAdcBits}, std::size_t{PeaStage::kNsub}})
       if (p[i] != std::floor(p[i]))
         throw ConfigError("backend.plant." + std::string(schema[i].name), "must be an integer, got " + num(p[i]));
   }
+  if (const int n = PeaStage::substeps(c.backend.plant, c.dt); n > 1000)
+    throw ConfigError("dt", "the stage's fastest pole (" + num(PeaStage::fastest_pole(c.backend.plant)) +
+                                " rad/s) needs " + num(n) + " RK4 substeps per sample of " + num(c.dt) +
+                                " s; at most 1000 (lower dt, or raise backend.plant.m / creep time constants)");
   c.backend.noise_std = number(b, "backend", "noise_std", 0.0, 0.0, 100.0, "um");
   c.backend.quantize = bool_field(b, "backend", "quantize", true);
 
@@ -254,6 +260,9 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
     throw ConfigError("controller.type", "unknown controller " + show(ctl["type"]) + " (allowed: " + list + ")");
   }
   c.controller.params = parse_params(member(ctl, "params"), info->schema, default_params(*info), "controller.params");
+  if (const auto lo = find_param(info->schema, "u_min"), hi = find_param(info->schema, "u_max"); lo && hi &&
+      c.controller.params[*hi] <= c.controller.params[*lo])
+    throw ConfigError("controller.params.u_max", "must be greater than u_min (" + num(c.controller.params[*lo]) + ")");
 
   // metrics window
   const json& m = member(j, "metrics");
@@ -261,6 +270,11 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
   check_keys(m, "metrics", {"from", "to"});
   c.metrics.from = number(m, "metrics", "from", 0.0, -c.settle, c.duration, "s");
   c.metrics.to = number(m, "metrics", "to", c.duration, c.metrics.from, 1e5, "s");
+  // The window must hold at least one sample: [from, to) with from < to and from < duration.
+  if (c.metrics.to <= c.metrics.from || c.metrics.from >= c.duration)
+    throw ConfigError(c.metrics.from >= c.duration ? "metrics.from" : "metrics.to",
+                      "the window [" + num(c.metrics.from) + ", " + num(c.metrics.to) + ") s holds no sample of the run [" +
+                          num(-c.settle) + ", " + num(c.duration) + ") s");
 
   const json& l = member(j, "limits");
   require_object(l, "limits");
@@ -282,7 +296,7 @@ ExperimentConfig parse_experiment_text(const std::string& text, const ParseLimit
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // syntax errors and number overflow (1e999)
     throw ConfigError("", std::string("invalid JSON: ") + e.what());
   }
   return parse_experiment(j, limits);
@@ -337,6 +351,9 @@ json to_json(const ExperimentConfig& c) {
 }
 
 json to_json(const Metrics& m) {
+  if (m.samples == 0)  // no sample in the window (e.g. diverged before it): no figures, not zeros
+    return {{"e_rl", nullptr}, {"e_rms", nullptr}, {"e_max", nullptr}, {"u_rms", nullptr},
+            {"du_max", nullptr}, {"stroke", nullptr}, {"samples", 0}};
   return {{"e_rl", finite_or_null(m.e_rl)}, {"e_rms", finite_or_null(m.e_rms)}, {"e_max", finite_or_null(m.e_max)},
           {"u_rms", finite_or_null(m.u_rms)}, {"du_max", finite_or_null(m.du_max)}, {"stroke", finite_or_null(m.stroke)},
           {"samples", m.samples}};

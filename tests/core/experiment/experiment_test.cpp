@@ -106,6 +106,17 @@ TEST(Experiment, StopKeepsTheSamplesSoFar) {
   EXPECT_EQ(e.trace().size(), 100u);
 }
 
+TEST(Experiment, StepDisturbanceStartsOnItsSampleDespiteRounding) {
+  auto c = short_sine();
+  c.disturbances = {{DisturbanceConfig::Type::kStep, 0.0098, 1.0}};  // 49 x 0.0002 < 0.0098 in doubles
+  Experiment e(c);
+  e.run();
+  const auto d = e.trace().channel("d");
+  const auto k0 = static_cast<std::size_t>(c.settle_steps());
+  EXPECT_EQ(d[k0 + 48], 0.0);
+  EXPECT_EQ(d[k0 + 49], 1.0);
+}
+
 TEST(Experiment, StepDisturbanceIsRecordedAndMovesTheStage) {
   auto c = short_sine();
   c.reference.amplitude = 0.0;  // constant 5 um

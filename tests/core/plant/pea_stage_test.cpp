@@ -85,6 +85,28 @@ TEST(PeaStage, InitialJumpIsReducedByCreepWeights) {
   EXPECT_NEAR(s.x(), expected, 5e-3);
 }
 
+TEST(PeaStage, SubstepsAreOneForThePaperStageAndGrowForLongSamples) {
+  const auto p = PeaStage::default_params();
+  EXPECT_EQ(PeaStage::substeps(p, 2e-4), 1);  // |lambda| Ts = 0.035 (PLANT.md §2)
+  EXPECT_NEAR(PeaStage::fastest_pole(p), std::sqrt(30515.0), 1e-9);
+  EXPECT_EQ(PeaStage::substeps(p, 0.02), static_cast<int>(std::ceil(std::sqrt(30515.0) * 0.02 / 0.1)));
+}
+
+TEST(PeaStage, LongSampleStaysStableAndAccurate) {
+  // dt = 20 ms is beyond one RK4 step's stability (|lambda| h = 3.5); substeps keep it exact.
+  auto p = params_without_hysteresis();
+  PeaStage coarse(p), fine(p);
+  coarse.reset_equilibrium(2.0);
+  fine.reset_equilibrium(2.0);
+  coarse.apply_input(6.0);
+  fine.apply_input(6.0);
+  for (int i = 0; i < 50; ++i) {
+    coarse.integrate(0.02, 0.0);
+    for (int j = 0; j < 100; ++j) fine.integrate(2e-4, 0.0);
+    ASSERT_NEAR(coarse.x(), fine.x(), 1e-5) << "sample " << i;
+  }
+}
+
 TEST(PeaStage, DisturbanceShiftsEquilibriumByDOverK) {
   PeaStage s(params_without_hysteresis());
   s.reset_equilibrium(5.0);

@@ -100,6 +100,29 @@ TEST(Reference, SamplesAreHeldBetweenSamplesWithCentralDifferenceDerivatives) {
   EXPECT_NEAR(r.at(0.15).xd_ddot, (4.0 - 4.0 + 1.0) / 0.01, 1e-9);
 }
 
+TEST(Reference, SamplesHeldAfterTheEndHaveZeroDerivatives) {
+  auto c = make(T::kSamples);
+  c.sample_dt = 0.01;
+  c.values = {5.0, 5.0, 5.0, 6.0};
+  Reference r(c);
+  for (double t : {0.03, 0.031, 0.5, 10.0}) {
+    EXPECT_EQ(r.at(t).xd, 6.0);
+    EXPECT_EQ(r.at(t).xd_dot, 0.0) << t;
+    EXPECT_EQ(r.at(t).xd_ddot, 0.0) << t;
+  }
+}
+
+TEST(Reference, SamplesAtTheLoopRateReplayExactly) {
+  // t = k dt in floating point must pick sample k, never k - 1.
+  for (double dt : {2e-4, 1e-4, 3e-4, 7e-5}) {
+    auto c = make(T::kSamples);
+    c.sample_dt = dt;
+    for (int i = 0; i < 2000; ++i) c.values.push_back(3.0 + (i % 7) * 0.5);
+    Reference r(c);
+    for (int k = 0; k < 2000; ++k) ASSERT_EQ(r.at(static_cast<double>(k) * dt).xd, c.values[static_cast<std::size_t>(k)]) << dt << " " << k;
+  }
+}
+
 TEST(Reference, ChirpSweepsFromF0ToF1) {
   auto c = make(T::kChirp);
   c.frequency = 1.0;

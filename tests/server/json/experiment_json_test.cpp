@@ -87,6 +87,11 @@ TEST(ExperimentJson, EachBadFieldIsNamed) {
       {{{"metrics", {{"from", 9}}}}, "metrics.from"},
       {{{"metrics", {{"to", 1}}}}, "metrics.to"},
       {{{"limits", {{"max_abs_x", -1}}}}, "limits.max_abs_x"},
+      {{{"metrics", {{"from", 4.0}, {"to", 4.0}}}}, "metrics.to"},
+      {{{"metrics", {{"from", 5.0}, {"to", 6.0}}}}, "metrics.from"},
+      {{{"backend", {{"plant", {{"bw_B", 0.0}, {"bw_G", 1000.0}}}}}}, "backend.plant.bw_G"},
+      {{{"controller", {{"type", "pid_dob"}, {"params", {{"u_min", 10}, {"u_max", 0}}}}}}, "controller.params.u_max"},
+      {{{"backend", {{"plant", {{"m", 1e-6}, {"k", 1e9}}}}}}, "dt"},
   };
   for (const auto& [patch, field] : cases) {
     const auto e = error_for(patch);
@@ -104,6 +109,7 @@ TEST(ExperimentJson, SyntaxErrorsAreConfigErrors) {
   EXPECT_THROW(parse_experiment_text("{\"duration\": NaN}"), ConfigError);
   EXPECT_THROW(parse_experiment_text("{\"duration\": 5"), ConfigError);
   EXPECT_THROW(parse_experiment_text("[1, 2]"), ConfigError);
+  EXPECT_THROW(parse_experiment_text("{\"dt\": 1e999}"), ConfigError);  // overflow, not a crash
 }
 
 TEST(ExperimentJson, CanonicalFormRoundTrips) {
@@ -132,8 +138,16 @@ TEST(ExperimentJson, EveryReferenceTypeRoundTrips) {
   }
 }
 
+TEST(ExperimentJson, MetricsWithoutSamplesAreNullNotZero) {
+  Metrics m;  // samples = 0
+  const json j = to_json(m);
+  for (const char* k : {"e_rl", "e_rms", "e_max", "u_rms", "du_max"}) EXPECT_TRUE(j[k].is_null()) << k;
+  EXPECT_EQ(j["samples"], 0);
+}
+
 TEST(ExperimentJson, MetricsNanIsNull) {
   Metrics m;
+  m.samples = 3;
   m.e_rl = NAN;
   const json j = to_json(m);
   EXPECT_TRUE(j["e_rl"].is_null());
