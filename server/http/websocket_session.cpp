@@ -5,6 +5,7 @@
 
 #include "api/api.hpp"
 #include "http/fail.hpp"
+#include "json/json_body.hpp"
 
 namespace pealab::http {
 
@@ -131,7 +132,12 @@ void WebSocketSession::on_read(beast::error_code ec, std::size_t) {
   }
   const std::string text = beast::buffers_to_string(in_.data());
   in_.consume(in_.size());
-  const Json msg = Json::parse(text, nullptr, false);
+  Json msg;
+  try {
+    msg = json::parse_body(text);  // bounded nesting, like every REST body
+  } catch (const std::exception&) {
+    msg = Json();
+  }
   if (!msg.is_object() || !msg.contains("set")) {
     enqueue_text(Json{{"type", "error"}, {"error", "expected {\"set\": {\"name\": value}}"}}.dump());
   } else {

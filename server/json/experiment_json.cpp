@@ -1,5 +1,7 @@
 #include "json/experiment_json.hpp"
 
+#include "json/json_body.hpp"
+
 #include <cmath>
 #include <initializer_list>
 #include <sstream>
@@ -19,6 +21,8 @@ std::string join(const std::string& path, std::string_view key) {
 }
 
 std::string show(const json& v) {
+  if (v.is_object()) return "an object";  // never dump a whole user document into a message
+  if (v.is_array()) return "an array of " + std::to_string(v.size());
   std::string s = v.dump();
   if (s.size() > 60) s = s.substr(0, 57) + "...";
   return s;
@@ -295,8 +299,8 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
 ExperimentConfig parse_experiment_text(const std::string& text, const ParseLimits& limits) {
   json j;
   try {
-    j = json::parse(text);
-  } catch (const json::exception& e) {  // syntax errors and number overflow (1e999)
+    j = parse_body(text);  // names the field where the syntax broke; bounded nesting
+  } catch (const json::exception& e) {  // number overflow (1e999)
     throw ConfigError("", std::string("invalid JSON: ") + e.what());
   }
   return parse_experiment(j, limits);

@@ -23,6 +23,7 @@ class PathTrackingSax {
   bool string(json::string_t& v) { return value(dom_.string(v)); }
   bool binary(json::binary_t& v) { return value(dom_.binary(v)); }
   bool start_object(std::size_t n) {
+    check_depth();
     frames_.push_back({false, 0, {}, false});
     return dom_.start_object(n);
   }
@@ -36,6 +37,7 @@ class PathTrackingSax {
     return value(dom_.end_object());
   }
   bool start_array(std::size_t n) {
+    check_depth();
     frames_.push_back({true, 0, {}, false});
     return dom_.start_array(n);
   }
@@ -62,6 +64,13 @@ class PathTrackingSax {
     std::string key;
     bool has_key;
   };
+
+  // Deep nesting is refused while parsing: recursive copies and dumps of a 100k-deep value
+  // would overflow the stack. No pealab document nests deeper than a few levels.
+  void check_depth() const {
+    if (frames_.size() >= kMaxJsonDepth)
+      throw ConfigError(path(), "JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+  }
 
   bool value(bool ok) {
     if (!frames_.empty() && frames_.back().array) ++frames_.back().index;

@@ -9,7 +9,11 @@
 
 namespace pealab::json {
 
-/// Throws ConfigError(path, "invalid JSON at byte N: ...") on a syntax error.
+/// Deepest nesting of objects and arrays a body may have.
+inline constexpr std::size_t kMaxJsonDepth = 64;
+
+/// Throws ConfigError(path, "invalid JSON at byte N: ...") on a syntax error, and on nesting
+/// deeper than kMaxJsonDepth.
 nlohmann::json parse_body(std::string_view text);
 
 }  // namespace pealab::json

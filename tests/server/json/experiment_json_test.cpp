@@ -156,3 +156,30 @@ TEST(ExperimentJson, MetricsNanIsNull) {
 
 }  // namespace
 }  // namespace pealab::json
+
+namespace pealab::json {
+namespace {
+
+TEST(ExperimentJson, DeepNestingIsAnErrorNotACrash) {
+  const std::string deep_array = "{\"name\":" + std::string(80000, '[') + std::string(80000, ']') + "}";
+  EXPECT_THROW(parse_experiment_text(deep_array), ConfigError);
+  std::string deep_object = "{\"name\":";
+  for (int i = 0; i < 80000; ++i) deep_object += "{\"a\":";
+  deep_object += "1" + std::string(80001, '}');
+  try {
+    parse_experiment_text(deep_object);
+    FAIL() << "parsed";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("nested deeper"), std::string::npos) << e.what();
+  }
+  // Shallow structure in a wrong place is still named, without dumping it.
+  try {
+    parse_experiment_text("{\"name\": [[1, 2], [3]]}");
+    FAIL() << "parsed";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.field(), "name");
+  }
+}
+
+}  // namespace
+}  // namespace pealab::json

@@ -328,10 +328,10 @@ async function picker(root, ids) {
     const chosen = new Set(ids.map(Number).filter(Boolean));
     const go = h('button.btn.btn-primary', { type: 'button', disabled: true, on: { click: () => { location.hash = `#/compare?ids=${[...chosen].join(',')}`; } } }, 'Compare');
     const upd = () => { go.disabled = chosen.size < 2 || chosen.size > 6; go.textContent = `Compare ${chosen.size || ''}`.trim(); };
-    box.append(h('table', h('thead', h('tr', h('th', ''), h('th.num', '#'), h('th', 'Name'), h('th', 'Controller'), h('th', 'Scenario'), h('th.num', 'e_rms (µm)'))),
+    box.append(h('div.table-wrap', h('table', h('thead', h('tr', h('th', ''), h('th.num', '#'), h('th', 'Name'), h('th', 'Controller'), h('th', 'Scenario'), h('th.num', 'e_rms (µm)'))),
       h('tbody', res.runs.map((r) => h('tr',
         h('td', h('input', { type: 'checkbox', 'aria-label': `Select run ${r.id}`, checked: chosen.has(r.id), on: { change: (ev) => { if (ev.target.checked) chosen.add(r.id); else chosen.delete(r.id); upd(); } } })),
-        h('td.num', r.id), h('td', r.name), h('td', controllerLabel(r.controller)), h('td', scenarioLabel(r.scenario)), h('td.num', fmt(r.metrics && r.metrics.e_rms, 4)))))),
+        h('td.num', r.id), h('td', r.name), h('td', controllerLabel(r.controller)), h('td', scenarioLabel(r.scenario)), h('td.num', fmt(r.metrics && r.metrics.e_rms, 4))))))),
     h('div.row-end', go));
     upd();
     if (!res.runs.length) box.append(h('p.muted', 'No completed runs yet.'));

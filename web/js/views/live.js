@@ -408,8 +408,8 @@ export async function mount(root, route) {
     if (!r) return;
     title.textContent = `Run #${r.id ?? id}${r.name ? ` · ${r.name}` : ''}`;
     clear(badges);
-    badges.append(statusBadge(state.status || r.status), h('span.tag', controllerLabel(r.controller)),
-      r.scenario ? h('span.tag', scenarioLabel(r.scenario)) : null, r.pace ? h('span.tag', r.pace) : null);
+    badges.append(...[statusBadge(state.status || r.status), h('span.tag', controllerLabel(r.controller)),
+      r.scenario ? h('span.tag', scenarioLabel(r.scenario)) : null, r.pace ? h('span.tag', r.pace) : null].filter(Boolean));
     root.dataset.status = state.status || r.status || '';
     clear(actions);
     const active = ACTIVE.has(state.status || r.status);

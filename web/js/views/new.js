@@ -401,7 +401,7 @@ export async function mount(root, route) {
     const cross = [];
     if (typeof e.duration === 'number' && typeof e.dt === 'number' && e.duration < e.dt) cross.push(['duration', 'shorter than one sample (dt)']);
     if (e.metrics && typeof e.metrics.from === 'number') {
-      if (e.metrics.from > e.duration) cross.push(['metrics.from', `after the end of the run (${e.duration} s)`]);
+      if (Number.isFinite(e.duration) && e.metrics.from > e.duration) cross.push(['metrics.from', `after the end of the run (${e.duration} s)`]);
       if (e.metrics.from < -(e.settle || 0)) cross.push(['metrics.from', `before the settle phase starts (−${e.settle} s)`]);
       if (typeof e.metrics.to === 'number' && e.metrics.to < e.metrics.from) cross.push(['metrics.to', 'before metrics.from']);
     }
