@@ -346,7 +346,9 @@ RunPage RunStore::list_runs(const RunFilter& f) {
   std::string order;
   if (key == "created_at") order = desc ? "id DESC" : "id ASC";  // ids grow with created_at
   else if (key == "name") order = std::string("name COLLATE NOCASE ") + (desc ? "DESC" : "ASC") + ", id DESC";
-  else order = key + " IS NULL, " + key + (desc ? " DESC" : " ASC") + ", id DESC";  // unmeasured runs last
+  else  // unmeasured runs last: no metrics, or null figures (no sample in the window; older rows store 0 then)
+    order = "(" + key + " IS NULL OR json_extract(metrics, '$." + key + "') IS NULL), " + key + (desc ? " DESC" : " ASC") +
+            ", id DESC";
   const std::string where =
       " WHERE (?1 = '' OR controller = ?1) AND (?2 = '' OR status = ?2) AND (?3 = '' OR scenario = ?3)"
       " AND (?4 = '' OR instr(lower(name), lower(?4)) > 0) AND (?5 IS NULL OR suite_id = ?5)";

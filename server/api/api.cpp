@@ -4,6 +4,7 @@
 #include <sqlite3.h>
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 
 #include "api/openapi.hpp"
@@ -48,6 +49,7 @@ http::Handler sync(F f) {
       res = f(req, params);
     } catch (const ApiError& e) {
       res = Response::error(e.status(), e.what(), e.field());
+      if (e.status() == 503) res.headers.emplace_back("Retry-After", "1");
     } catch (const json::ConfigError& e) {
       res = Response::error(400, e.what(), e.field());
     } catch (const db::DbError& e) {
@@ -66,6 +68,33 @@ const std::string* query_value(const Request& req, const std::string& key) {
 
 }  // namespace
 
+std::string host_name(std::string_view a) {
+  std::string h;
+  if (!a.empty() && a.front() == '[') {
+    const auto close = a.find(']');
+    if (close == std::string_view::npos) return "";
+    h = std::string(a.substr(0, close + 1));
+    a.remove_prefix(close + 1);
+    if (!a.empty() && a.front() != ':') return "";
+  } else {
+    const auto colon = a.find(':');
+    h = std::string(a.substr(0, colon));
+    a.remove_prefix(colon == std::string_view::npos ? a.size() : colon);
+  }
+  if (!a.empty()) {  // ":port"
+    a.remove_prefix(1);
+    for (char c : a)
+      if (!std::isdigit(static_cast<unsigned char>(c))) return "";
+  }
+  h = lower(h);
+  if (!h.empty() && h.back() == '.') h.pop_back();
+  for (char c : h)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-' || c == '_' || c == '[' || c == ']' ||
+          c == ':'))
+      return "";
+  return h;
+}
+
 std::int64_t parse_id(const std::string& segment, const char* what) {
   std::int64_t id = 0;
   const auto res = std::from_chars(segment.data(), segment.data() + segment.size(), id);
@@ -80,6 +109,22 @@ Api::Api(db::RunStore& store, runs::RunManager& runs, ApiOptions options)
   Json doc = Json::parse(openapi_document());
   doc["info"]["version"] = PEALAB_VERSION;
   openapi_text_ = doc.dump();
+
+  hosts_ = {"127.0.0.1", "localhost", "[::1]"};
+  const auto add_host = [this](const std::string& h) {
+    if (!h.empty() && std::find(hosts_.begin(), hosts_.end(), h) == hosts_.end()) hosts_.push_back(h);
+  };
+  for (const auto& h : options_.allow_hosts) {
+    // A bare IPv6 address ("::1") is spelled [::1] in a Host header.
+    add_host(h.find(':') != std::string::npos && h.front() != '[' ? host_name("[" + h + "]") : host_name(h));
+  }
+  for (const auto& o : options_.allow_origins) {
+    const auto scheme = o.find("://");
+    std::string_view rest(o);
+    if (scheme != std::string::npos) rest.remove_prefix(scheme + 3);
+    rest = rest.substr(0, rest.find('/'));
+    add_host(host_name(rest));
+  }
 
   auto& r = router_;
   const auto id_of = [](const http::PathParams& p) { return parse_id(p.at("id")); };
@@ -153,7 +198,20 @@ bool Api::origin_allowed(const Request& req) const {
   return cross_origin_allowed(req);
 }
 
+std::optional<Response> Api::check_host(const Request& req) const {
+  if (req.host.empty()) {
+    if (req.version < 11) return std::nullopt;  // HTTP/1.0 has no Host: not a browser
+    return Response::error(400, "missing Host header (required by HTTP/1.1)");
+  }
+  const std::string h = host_name(req.host);
+  if (!h.empty() && std::find(hosts_.begin(), hosts_.end(), h) != hosts_.end()) return std::nullopt;
+  return Response::error(421, "host '" + req.host +
+                                  "' is not this server's (use 127.0.0.1, localhost or the --listen host; "
+                                  "see --allow-host)");
+}
+
 std::optional<Response> Api::check_websocket(const Request& req, std::int64_t& run_id) const {
+  if (auto refusal = check_host(req)) return refusal;
   const http::Route* route = nullptr;
   http::PathParams params;
   if (router_.match("GET", req.path, route, params) != http::Router::Match::kFound ||
@@ -176,6 +234,8 @@ std::optional<Response> Api::check_websocket(const Request& req, std::int64_t& r
 }
 
 void Api::handle(const Request& req, http::Respond respond) const {
+  // DNS rebinding: a page of evil.example that resolves to 127.0.0.1 sends Host: evil.example.
+  if (auto refusal = check_host(req)) return respond(std::move(*refusal));
   // Cross-origin callers on the allow list get CORS headers on every answer.
   http::Respond answer = respond;
   if (req.has_origin && cross_origin_allowed(req)) {

@@ -3,7 +3,9 @@
 // security checks (token for mutating requests, Origin), the JSON views of runs, traces,
 // comparisons and suites, and the static files of the web UI. No sockets here (server/http has
 // them), so every handler is testable by building a Request.
+#include <atomic>
 #include <cstdint>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <stdexcept>
@@ -36,9 +38,19 @@ class ApiError : public std::runtime_error {
 struct ApiOptions {
   std::string token;                       ///< empty: no authentication
   std::vector<std::string> allow_origins;  ///< besides the server's own origin
+  /// Host header names accepted besides 127.0.0.1, localhost, [::1] and the hosts of
+  /// allow_origins (e.g. the --listen host); any port. Others get 421 (DNS rebinding).
+  std::vector<std::string> allow_hosts;
   std::string web_root = "web";
   json::ParseLimits limits;                ///< duration x rate of one run
   std::size_t max_compare = 20;            ///< runs in one /api/compare
+  /// Largest samples x channels of one trace or compare answer (413 beyond: they are built in
+  /// memory, ~8-20 bytes a value); `pealab serve --max-response-values`.
+  double max_response_values = 10e6;
+  /// Answers that read more samples x channels than this are "large": at most
+  /// `max_large_responses` are built at once, others get 503 with Retry-After.
+  double large_response_values = 1e6;
+  int max_large_responses = 2;
 };
 
 class Api {
@@ -58,9 +70,12 @@ class Api {
   // Views shared with the WebSocket stream.
   /// A run summary (API.md "Run summary"), with live progress while it runs.
   nlohmann::json summary(const db::RunRow& row) const;
+  /// Called with the rows and channels of a window once its time column is known, before the
+  /// other channels are read; throws (ApiError) to refuse it.
+  using Admit = std::function<void(std::size_t rows, std::size_t channels)>;
   /// Stored samples [from, to] (run time) of a finished run, `names` validated ("t" first).
   TraceTable stored_trace(std::int64_t id, const std::vector<std::string>& names, std::optional<double> from,
-                          std::optional<double> to) const;
+                          std::optional<double> to, const Admit& admit = {}) const;
   /// Samples [begin, end) of a live run's published rows.
   static TraceTable live_rows(const runs::LiveRun& run, const std::vector<std::string>& names, std::size_t begin,
                               std::size_t end);
@@ -70,6 +85,8 @@ class Api {
  private:
   bool authorized(const http::Request& req, bool allow_query_token) const;
   bool origin_allowed(const http::Request& req) const;
+  /// The refusal of a request whose Host header is missing (400) or not one of ours (421).
+  std::optional<http::Response> check_host(const http::Request& req) const;
   bool cross_origin_allowed(const http::Request& req) const;
 
   // Handlers (API.md, in its order).
@@ -93,7 +110,24 @@ class Api {
   nlohmann::json detail(const db::RunRow& row, bool with_events) const;
   /// A finished run's trace or a running run's published samples, windowed.
   TraceTable window(const db::RunRow& row, const std::vector<std::string>& names, std::optional<double> from,
-                    std::optional<double> to) const;
+                    std::optional<double> to, const Admit& admit = {}) const;
+
+  /// One of the `max_large_responses` slots for building a large answer (released on destruction).
+  class LargeSlot {
+   public:
+    LargeSlot() = default;
+    LargeSlot(const LargeSlot&) = delete;
+    LargeSlot& operator=(const LargeSlot&) = delete;
+    ~LargeSlot() {
+      if (count_) count_->fetch_sub(1);
+    }
+    /// Takes a slot (no-op when held); throws ApiError 503 when all are taken.
+    void take(std::atomic<int>& count, int max);
+    bool held() const noexcept { return count_ != nullptr; }
+
+   private:
+    std::atomic<int>* count_ = nullptr;
+  };
 
   db::RunStore& store_;
   runs::RunManager& runs_;
@@ -101,7 +135,13 @@ class Api {
   StaticFiles static_files_;
   http::Router router_;
   std::string openapi_text_;
+  std::vector<std::string> hosts_;
+  mutable std::atomic<int> large_responses_{0};  ///< large trace/compare answers being built  ///< accepted Host names (lower case, no port, IPv6 in [])
 };
+
+/// The host name of a Host header or an origin's authority ("Example:80" -> "example",
+/// "[::1]:8080" -> "[::1]"), lower case, without a trailing dot; empty when malformed.
+std::string host_name(std::string_view authority);
 
 /// Parses a run id path segment (digits only); throws ApiError 404 otherwise.
 std::int64_t parse_id(const std::string& segment, const char* what = "run");

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <set>
 
 #include "api/api.hpp"
@@ -41,6 +42,16 @@ std::optional<double> query_number(const Request& req, const std::string& key) {
   if (res.ec != std::errc() || res.ptr != v->data() + v->size() || !std::isfinite(x))
     throw ApiError(400, "expected a finite number (s), got '" + *v + "'", key);
   return x;
+}
+
+// API.md: a window with from > to is a 400 naming `to`.
+void check_window(std::optional<double> from, std::optional<double> to) {
+  if (from && to && *from > *to) {
+    std::string a, b;
+    append_json_number(a, *from);
+    append_json_number(b, *to);
+    throw ApiError(400, "empty window: to (" + b + " s) is before from (" + a + " s)", "to");
+  }
 }
 
 std::vector<std::string> split_list(const std::string& s) {
@@ -193,11 +204,12 @@ Json Api::detail(const db::RunRow& row, bool with_events) const {
 }
 
 TraceTable Api::stored_trace(std::int64_t id, const std::vector<std::string>& names, std::optional<double> from,
-                             std::optional<double> to) const {
+                             std::optional<double> to, const Admit& admit) const {
   TraceTable table;
   auto t = store_.load_channels(id, {"t"});
   if (t.empty()) return table;
   const auto [b, e] = time_window(t[0].samples, from, to);
+  if (admit) admit(e - b, names.size() + (names.empty() || names[0] != "t" ? 1 : 0));
   table.names.push_back("t");
   table.columns.emplace_back(t[0].samples.begin() + static_cast<std::ptrdiff_t>(b),
                              t[0].samples.begin() + static_cast<std::ptrdiff_t>(e));
@@ -227,16 +239,16 @@ TraceTable Api::live_rows(const runs::LiveRun& run, const std::vector<std::strin
 }
 
 TraceTable Api::window(const db::RunRow& row, const std::vector<std::string>& names, std::optional<double> from,
-                       std::optional<double> to) const {
+                       std::optional<double> to, const Admit& admit) const {
   if (db::is_terminal_status(row.status)) {
     if (store_.channels(row.id).empty())
       throw ApiError(409, "run " + std::to_string(row.id) + " has no stored trace (it ended " + row.status +
                               " before recording)");
-    return stored_trace(row.id, names, from, to);
+    return stored_trace(row.id, names, from, to, admit);
   }
   auto live = runs_.find(row.id);
   if (!live || live->state() == runs::LiveState::kQueued) {
-    if (!live && db::is_terminal_status(store_.get_run(row.id)->status)) return stored_trace(row.id, names, from, to);
+    if (!live && db::is_terminal_status(store_.get_run(row.id)->status)) return stored_trace(row.id, names, from, to, admit);
     throw ApiError(409, "run " + std::to_string(row.id) + " is queued: no samples yet");
   }
   // Running: what the worker has published so far.
@@ -246,8 +258,39 @@ TraceTable Api::window(const db::RunRow& row, const std::vector<std::string>& na
     throw ApiError(409, "run " + std::to_string(row.id) + " has no samples");
   const double* t = live->columns()[0];
   const auto [b, e] = time_window(std::span<const double>(t, n), from, to);
+  if (admit) admit(e - b, names.size());
   return live_rows(*live, names, b, e);
 }
+
+void Api::LargeSlot::take(std::atomic<int>& count, int max) {
+  if (count_) return;
+  if (count.fetch_add(1) >= max) {
+    count.fetch_sub(1);
+    throw ApiError(503, "the server is building " + std::to_string(max) +
+                            " large trace answers already: retry shortly, or ask for less (from/to, channels, "
+                            "max_points)");
+  }
+  count_ = &count;
+}
+
+namespace {
+
+// Rows that decimation to `max_points` keeps at most (API.md "Decimation").
+std::size_t kept_rows(std::size_t rows, std::size_t channels, std::optional<std::int64_t> max_points) {
+  if (!max_points) return rows;
+  const std::size_t c = channels > 1 ? channels - 1 : 1;
+  return std::min(rows, std::max(static_cast<std::size_t>(*max_points), 2 + 2 * c));
+}
+
+std::string too_large(double values, double cap) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "the answer would hold %.0f values (samples x channels), more than the %.0f allowed",
+                values, cap);
+  return std::string(buf) +
+         ": narrow the window (from/to), select fewer channels (channels=x,u), or decimate (max_points=N)";
+}
+
+}  // namespace
 
 // ---- handlers ---------------------------------------------------------------------------------
 
@@ -347,8 +390,16 @@ Response Api::trace(std::int64_t id, const Request& req) const {
     throw ApiError(400, "unknown format '" + format + "' (allowed: json, csv, mat, mat73)", "format");
   const auto names = pick_channels(req, channel_names(*row));
   const auto from = query_number(req, "from"), to = query_number(req, "to");
+  check_window(from, to);
   const auto max_points = query_int(req, "max_points", 2, 100'000'000);
-  TraceTable table = window(*row, names, from, to);
+  LargeSlot slot;  // held until the answer is built
+  const Admit admit = [&](std::size_t rows, std::size_t channels) {
+    const double out = static_cast<double>(kept_rows(rows, channels, max_points)) * static_cast<double>(channels);
+    if (out > options_.max_response_values) throw ApiError(413, too_large(out, options_.max_response_values));
+    if (static_cast<double>(rows) * static_cast<double>(channels) > options_.large_response_values)
+      slot.take(large_responses_, options_.max_large_responses);
+  };
+  TraceTable table = window(*row, names, from, to, admit);
   if (max_points) decimate(table, static_cast<std::size_t>(*max_points));
   Response r;
   const std::string base = "run-" + std::to_string(id);
@@ -385,6 +436,7 @@ Response Api::compare(const Request& req) const {
   if (ids.empty() || ids.size() > options_.max_compare)
     throw ApiError(400, "compare 1 to " + std::to_string(options_.max_compare) + " runs", "ids");
   const auto from = query_number(req, "from"), to = query_number(req, "to");
+  check_window(from, to);
   const auto max_points = query_int(req, "max_points", 2, 1'000'000).value_or(2000);
 
   std::vector<db::RunRow> rows;
@@ -415,6 +467,8 @@ Response Api::compare(const Request& req) const {
   std::string out = head.dump();
   out.pop_back();  // reopen the object to append the (large) traces without a DOM
   out += ",\"traces\":{";
+  LargeSlot slot;          // held until the answer is built
+  double out_values = 0;   // samples x channels of the traces so far
   bool first = true;
   for (const auto& r : rows) {
     if (!first) out.push_back(',');
@@ -423,10 +477,19 @@ Response Api::compare(const Request& req) const {
     out.push_back(':');
     try {
       const auto names = pick_channels(req, channel_names(r), {"xd", "x", "e", "u"}, true);
-      TraceTable t = window(r, names, from, to);
+      const Admit admit = [&](std::size_t n, std::size_t channels) {
+        const double kept = static_cast<double>(kept_rows(n, channels, max_points)) * static_cast<double>(channels);
+        if (out_values + kept > options_.max_response_values)
+          throw ApiError(413, too_large(out_values + kept, options_.max_response_values));
+        out_values += kept;
+        if (static_cast<double>(n) * static_cast<double>(channels) > options_.large_response_values)
+          slot.take(large_responses_, options_.max_large_responses);
+      };
+      TraceTable t = window(r, names, from, to, admit);
       decimate(t, static_cast<std::size_t>(max_points));
       out += trace_json(std::nullopt, t);
-    } catch (const ApiError&) {  // queued, or ended without a trace
+    } catch (const ApiError& e) {  // queued, or ended without a trace
+      if (e.status() == 413 || e.status() == 503) throw;
       out += "null";
     }
   }

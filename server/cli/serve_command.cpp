@@ -1,5 +1,10 @@
 // pealab serve: the lab server (REST + WebSocket + static web UI) over the run store.
+#include <cerrno>
 #include <csignal>
+#include <cstring>
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -28,11 +33,13 @@ struct ServeOptions {
   int threads = 2;
   std::string token_file;
   std::vector<std::string> allow_origins;
+  std::vector<std::string> allow_hosts;
   std::string web_root = "web";
   std::size_t max_body = 1 << 20;
   std::size_t max_queue = 256;
   std::size_t max_connections = 256;
   double max_values = 40e6;
+  double max_response_values = 10e6;
   std::string log_level = "info";
 };
 
@@ -50,6 +57,38 @@ bool split_listen(const std::string& s, std::string& host, unsigned short& port)
     return false;
   }
   return true;
+}
+
+// An exclusive flock on `<db>.lock`, held (fd left open) for the life of the process; the kernel
+// drops it when the process dies, also on kill -9. Returns false and sets `error` when another
+// `pealab serve` holds it (its pid is written in the file) or the file cannot be opened.
+bool lock_database(const std::string& db, std::string& error) {
+  const std::string path = db + ".lock";
+  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    error = "cannot open the lock file '" + path + "': " + std::strerror(errno);
+    return false;
+  }
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    const int err = errno;
+    if (err == EWOULDBLOCK) {
+      char buf[32] = {};
+      const auto n = ::pread(fd, buf, sizeof buf - 1, 0);
+      std::string pid = n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : std::string();
+      while (!pid.empty() && std::isspace(static_cast<unsigned char>(pid.back()))) pid.pop_back();
+      error = "database " + db + " is in use by another pealab serve (pid " + (pid.empty() ? "unknown" : pid) +
+              "; lock file " + path + ")";
+    } else {
+      error = "cannot lock '" + path + "': " + std::strerror(err);
+    }
+    ::close(fd);
+    return false;
+  }
+  const std::string pid = std::to_string(::getpid()) + "\n";
+  if (::ftruncate(fd, 0) != 0 || ::pwrite(fd, pid.data(), pid.size(), 0) != static_cast<ssize_t>(pid.size())) {
+    // The lock holds anyway; only the pid in the message of a second server would be missing.
+  }
+  return true;  // fd stays open on purpose: the lock lives as long as the process
 }
 
 int serve(const ServeOptions& o) {
@@ -101,6 +140,10 @@ int serve(const ServeOptions& o) {
   try {
     if (const auto dir = std::filesystem::path(o.db).parent_path(); !dir.empty())
       std::filesystem::create_directories(dir);
+    if (std::string error; !lock_database(o.db, error)) {
+      std::cerr << "pealab serve: " << error << "\n";
+      return kExitBadInput;
+    }
     db::RunStore::Options so;
     so.readers = std::max(2, o.threads);
     so.version = PEALAB_VERSION;
@@ -116,8 +159,12 @@ int serve(const ServeOptions& o) {
     api::ApiOptions ao;
     ao.token = token;
     ao.allow_origins = o.allow_origins;
+    ao.allow_hosts = o.allow_hosts;
+    if (const auto c = o.listen.rfind(':'); c != std::string::npos) ao.allow_hosts.push_back(o.listen.substr(0, c));
+    ao.allow_hosts.push_back(addr.to_string());
     ao.web_root = o.web_root;
     ao.limits.max_values = o.max_values;
+    ao.max_response_values = o.max_response_values;
     api::Api api(store, manager, ao);
 
     http::SessionLimits limits;
@@ -165,11 +212,20 @@ void add_serve_command(CLI::App& app) {
                   "Required to listen beyond loopback");
   cmd->add_option("--allow-origin", o->allow_origins,
                   "extra browser origin allowed for WebSockets and mutating requests, e.g. http://localhost:5173 (repeatable)");
+  cmd->add_option("--allow-host", o->allow_hosts,
+                  "extra name accepted in the Host header, e.g. lab.example.org (repeatable; any port). Always "
+                  "accepted: 127.0.0.1, localhost, [::1], the --listen host and the hosts of --allow-origin; others get "
+                  "421 (DNS rebinding)");
   cmd->add_option("--web-root", o->web_root, "directory of the web UI's static files")->capture_default_str();
   cmd->add_option("--max-body", o->max_body, "largest request body in bytes (413 beyond)")->capture_default_str();
   cmd->add_option("--max-queue", o->max_queue, "queued runs before POST /api/runs answers 503")->capture_default_str();
   cmd->add_option("--max-connections", o->max_connections, "open connections before new ones get 503")->capture_default_str();
   cmd->add_option("--max-values", o->max_values, "largest samples x channels of one run (8 bytes each)")->capture_default_str();
+  cmd->add_option("--max-response-values", o->max_response_values,
+                  "largest samples x channels of one trace or compare answer (413 beyond: narrow from/to, pick channels "
+                  "or use max_points); answers reading over 1e6 values are built at most 2 at a time (503 beyond)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--log-level", o->log_level, "trace, debug, info, warn, error or off")->capture_default_str();
   cmd->callback([o] {
     const int rc = serve(*o);

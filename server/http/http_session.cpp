@@ -100,6 +100,7 @@ void HttpSession::handle(BeastRequest breq) {
   req.target = std::string(breq.target());
   req.authorization = header(breq, bhttp::field::authorization);
   req.host = header(breq, bhttp::field::host);
+  req.version = breq.version();
   req.content_type = header(breq, bhttp::field::content_type);
   req.has_origin = breq.find(bhttp::field::origin) != breq.end();
   req.origin = header(breq, bhttp::field::origin);

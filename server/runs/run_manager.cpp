@@ -1,6 +1,7 @@
 #include "runs/run_manager.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <boost/asio/post.hpp>
 #include <chrono>
 #include <cmath>
@@ -413,9 +414,11 @@ void RunManager::execute(const std::shared_ptr<LiveRun>& run_ptr) {
   result.error = error;
   const Json metrics = json::to_json(m);
   result.metrics_json = metrics.dump();
-  result.e_rl = m.e_rl;
-  result.e_rms = m.e_rms;
-  result.e_max = m.e_max;
+  // No sample in the metrics window: the JSON holds nulls, the sort columns NULL (sorted last).
+  const double none = std::numeric_limits<double>::quiet_NaN();
+  result.e_rl = m.samples ? m.e_rl : none;
+  result.e_rms = m.samples ? m.e_rms : none;
+  result.e_max = m.samples ? m.e_max : none;
   result.steps_done = exp.steps_done();
   result.dt = exp.config().dt;
   result.channel_names = run.names_;

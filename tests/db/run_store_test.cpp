@@ -149,6 +149,39 @@ TEST(RunStore, ListFiltersSortsAndPages) {
   EXPECT_EQ(page.runs[0].name, "Run 0");
 }
 
+TEST(RunStore, RunsWithNullMetricsSortLastBothWays) {
+  pealab::test::TempDb tmp;
+  RunStore store(tmp.path());
+  auto finish = [&](const std::string& name, const std::string& metrics, double v) {
+    const auto id = store.create_run(make_run(name));
+    store.start_run(id);
+    auto r = make_result({0}, {0}, v);
+    r.metrics_json = metrics;
+    r.e_rms = r.e_rl = r.e_max = v;
+    store.save_result(id, r);
+    return id;
+  };
+  const auto small = finish("small", R"({"e_rl":1,"e_rms":1,"e_max":1,"samples":5})", 1.0);
+  const auto big = finish("big", R"({"e_rl":2,"e_rms":2,"e_max":2,"samples":5})", 2.0);
+  // Stopped in the settle phase: null figures (NaN -> NULL column).
+  const auto null_col = finish("settle", R"({"e_rl":null,"e_rms":null,"e_max":null,"samples":0})", NAN);
+  // An older row of the same kind: null in the JSON but 0 in the sort column.
+  const auto zero_col = finish("old settle", R"({"e_rl":null,"e_rms":null,"e_max":null,"samples":0})", 0.0);
+  const auto queued = store.create_run(make_run("queued"));  // no metrics at all
+  for (const std::string key : {"e_rms", "e_rl", "e_max"}) {
+    for (const bool desc : {false, true}) {
+      const auto page = store.list_runs(with_filter([&](RunFilter& f) { f.sort = (desc ? "-" : "") + key; }));
+      ASSERT_EQ(page.runs.size(), 5u);
+      EXPECT_EQ(page.runs[0].id, desc ? big : small) << key << " desc=" << desc;
+      EXPECT_EQ(page.runs[1].id, desc ? small : big) << key << " desc=" << desc;
+      for (std::size_t i = 2; i < 5; ++i) {
+        const auto id = page.runs[i].id;
+        EXPECT_TRUE(id == null_col || id == zero_col || id == queued) << key << " desc=" << desc << " at " << i;
+      }
+    }
+  }
+}
+
 TEST(RunStore, RemoveRefusesActiveRunsAndCascades) {
   pealab::test::TempDb tmp;
   RunStore store(tmp.path());

@@ -49,7 +49,8 @@ class ApiTest : public ::testing::Test {
     req.target = target;
     EXPECT_TRUE(http::parse_target(target, req.path, req.query));
     req.body = body;
-    req.host = "127.0.0.1:8080";
+    req.host = headers.count("Host") ? headers["Host"] : "127.0.0.1:8080";
+    if (headers.count("Version")) req.version = static_cast<unsigned>(std::stoi(headers["Version"]));
     if (headers.count("Authorization")) req.authorization = headers["Authorization"];
     if (headers.count("Origin")) {
       req.origin = headers["Origin"];
@@ -314,6 +315,92 @@ TEST_F(ApiTest, TokenAndOriginGuardMutatingRequests) {
   EXPECT_EQ(ws("/api/runs/1/stream?token=" + std::string(kToken), "http://127.0.0.1:8080", ""), 101u);
   EXPECT_EQ(ws("/api/runs/999/stream?token=" + std::string(kToken), "", ""), 404u);
   EXPECT_EQ(ws("/api/runs/1/trace?token=" + std::string(kToken), "", ""), 404u);
+}
+
+TEST_F(ApiTest, HostHeaderMustNameThisServer) {
+  api::ApiOptions o;
+  o.allow_origins = {"http://localhost:5173", "https://Lab.Example.org:8443/"};
+  o.allow_hosts = {"10.0.0.7", "::1"};
+  start(o);
+  for (const char* h : {"127.0.0.1:8080", "localhost:8080", "LOCALHOST", "[::1]:8080", "localhost.", "10.0.0.7:9",
+                        "lab.example.org", "lab.example.org:8443"}) {
+    EXPECT_EQ(call("GET", "/api/health", "", {{"Host", h}}).status, 200u) << h;
+  }
+  // DNS rebinding: evil.example resolved to 127.0.0.1; the browser sends its own name.
+  const std::map<std::string, std::string> evil{{"Host", "evil.example:8080"}, {"Origin", "http://evil.example:8080"}};
+  auto r = call("POST", "/api/runs", small_run().dump(), evil);
+  EXPECT_EQ(r.status, 421u) << r.body;
+  EXPECT_NE(json_of(r)["error"].get<std::string>().find("evil.example"), std::string::npos);
+  EXPECT_EQ(call("GET", "/api/runs", "", {{"Host", "evil.example"}}).status, 421u);
+  EXPECT_EQ(call("GET", "/", "", {{"Host", "evil.example"}}).status, 421u) << "static files too";
+  EXPECT_EQ(call("OPTIONS", "/api/runs", "", {{"Host", "evil.example"}}).status, 421u);
+  for (const char* h : {"127.0.0.1.evil.example", "localhost:80x", "[::1", "127.0.0.1 :80", "a@127.0.0.1"})
+    EXPECT_EQ(call("GET", "/api/health", "", {{"Host", h}}).status, 421u) << h;
+  EXPECT_EQ(call("GET", "/api/health", "", {{"Host", ""}}).status, 400u) << "HTTP/1.1 needs a Host";
+  EXPECT_EQ(call("GET", "/api/health", "", {{"Host", ""}, {"Version", "10"}}).status, 200u) << "HTTP/1.0 has none";
+
+  http::Request ws;
+  ws.target = ws.path = "/api/runs/1/stream";
+  ws.host = "evil.example:8080";
+  std::int64_t id = 0;
+  auto refusal = api_->check_websocket(ws, id);
+  ASSERT_TRUE(refusal);
+  EXPECT_EQ(refusal->status, 421u);
+}
+
+TEST_F(ApiTest, TraceWindowFromAfterToIs400NamingTo) {
+  const auto id = create(small_run());
+  wait_done(id);
+  const auto path = "/api/runs/" + std::to_string(id);
+  auto r = call("GET", path + "/trace?from=5&to=1");
+  EXPECT_EQ(r.status, 400u) << r.body;
+  EXPECT_EQ(json_of(r)["field"], "to");
+  r = call("GET", "/api/compare?ids=" + std::to_string(id) + "&from=3&to=1");
+  EXPECT_EQ(r.status, 400u) << r.body;
+  EXPECT_EQ(json_of(r)["field"], "to");
+  EXPECT_EQ(call("GET", path + "/trace?from=0.1&to=0.1").status, 200u) << "from == to is a window";
+}
+
+TEST_F(ApiTest, LargeTraceAnswersAreCappedAndRationed) {
+  api::ApiOptions o;
+  o.max_response_values = 3000;  // a 0.25 s run at 5 kHz has 1250 rows x 7+ channels
+  start(o);
+  const auto id = create(small_run());
+  wait_done(id);
+  const auto path = "/api/runs/" + std::to_string(id) + "/trace";
+  for (const char* q : {"", "?format=csv", "?format=mat", "?channels=x,u"}) {
+    auto r = call("GET", path + q);
+    EXPECT_EQ(r.status, 413u) << q << " " << r.body;
+    EXPECT_NE(json_of(r)["error"].get<std::string>().find("max_points"), std::string::npos) << r.body;
+  }
+  EXPECT_EQ(call("GET", path + "?channels=x").status, 200u) << "2 x 1250 fits";
+  EXPECT_EQ(call("GET", path + "?from=0&to=0.05").status, 200u);
+  auto r = call("GET", path + "?max_points=200");
+  EXPECT_EQ(r.status, 200u) << r.body;
+  EXPECT_TRUE(json_of(r)["decimated"].get<bool>());
+  // compare: all traces together (here 2 x 5 channels x 1250 rows with max_points=2000).
+  const auto id2 = create(small_run());
+  wait_done(id2);
+  const auto ids = std::to_string(id) + "," + std::to_string(id2);
+  EXPECT_EQ(call("GET", "/api/compare?ids=" + ids + "&max_points=5000").status, 413u);
+  EXPECT_EQ(call("GET", "/api/compare?ids=" + ids + "&max_points=100").status, 200u);
+
+  // Rationing: with no slot for large answers, a large one waits (503 + Retry-After), a small one not.
+  o.large_response_values = 1000;
+  o.max_large_responses = 0;
+  start(o);
+  r = call("GET", path + "?channels=x");
+  EXPECT_EQ(r.status, 503u) << r.body;
+  bool retry = false;
+  for (auto& [k, v] : r.headers) retry = retry || k == "Retry-After";
+  EXPECT_TRUE(retry);
+  EXPECT_EQ(call("GET", "/api/compare?ids=" + ids + "&max_points=100").status, 503u);
+  EXPECT_EQ(call("GET", path + "?channels=x&to=0").status, 200u) << "a small window needs no slot";
+  // One slot: taken and given back by each answer in turn.
+  o.max_large_responses = 1;
+  start(o);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(call("GET", path + "?channels=x").status, 200u);
+  EXPECT_EQ(call("GET", "/api/compare?ids=" + ids + "&max_points=100").status, 200u);
 }
 
 TEST_F(ApiTest, StaticFilesAndPreflight) {

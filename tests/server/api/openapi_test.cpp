@@ -55,6 +55,7 @@ class OpenApiTest : public ::testing::Test {
   Json fetch() {
     http::Request req;
     req.path = req.target = "/api/openapi.json";
+    req.host = "127.0.0.1:8080";
     http::Response res;
     api.handle(req, [&](http::Response r) { res = std::move(r); });
     EXPECT_EQ(res.status, 200u);

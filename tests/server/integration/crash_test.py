@@ -6,6 +6,7 @@ import os
 import random
 import shutil
 import sqlite3
+import subprocess
 import sys
 import tempfile
 import time
@@ -29,6 +30,32 @@ class CrashTest(unittest.TestCase):
 
     def tearDown(self):
         shutil.rmtree(self.dir, ignore_errors=True)
+
+    def test_second_server_on_the_same_db_is_refused(self):
+        s = harness.Server(db_dir=self.dir, workers=1).start()
+        self.addCleanup(s.stop)
+        st, r = s.post("/api/runs", dict(experiment(1.0, name="running while a second server starts"), pace="realtime"))
+        self.assertEqual(st, 201)
+        running = r["id"]
+        s.wait_status(running, ("running",))
+        p = subprocess.run([harness.PEALAB, "serve", "--listen", "127.0.0.1:0", "--db", s.db],
+                           capture_output=True, text=True, timeout=20)
+        self.assertEqual(p.returncode, 2, p.stderr)
+        self.assertIn(f"database {s.db} is in use by another pealab serve (pid {s.proc.pid}", p.stderr)
+        self.assertNotIn("listening on", p.stdout)
+        run = s.wait_status(running)
+        self.assertEqual(run["status"], "completed", "the first server's run is not marked interrupted")
+        self.assertIsNone(run["error"])
+        st, t = s.get(f"/api/runs/{running}/trace?max_points=100")
+        self.assertEqual(st, 200)
+        # kill -9 releases the lock: the next server starts on the same database.
+        s.kill9()
+        s2 = harness.Server(db_dir=self.dir, workers=1).start()
+        try:
+            st, run = s2.get(f"/api/runs/{running}")
+            self.assertEqual(run["status"], "completed")
+        finally:
+            s2.stop()
 
     def test_kill9_mid_run_then_restart(self):
         s = harness.Server(db_dir=self.dir, workers=1).start()
