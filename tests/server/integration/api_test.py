@@ -193,6 +193,88 @@ class ApiTest(unittest.TestCase):
         self.assertEqual(st, 200)
         self.assertIn("/api/runs/{id}/trace", doc["paths"])
 
+    def test_window_from_after_to_is_400_naming_to(self):
+        rid = self.done["id"]
+        st, r = self.s.get(f"/api/runs/{rid}/trace?from=5&to=1")
+        self.assertEqual(st, 400, r)
+        self.assertEqual(r["field"], "to")
+        st, r = self.s.get(f"/api/compare?ids={rid}&from=3&to=1")
+        self.assertEqual(st, 400, r)
+        self.assertEqual(r["field"], "to")
+
+    def test_unmeasured_runs_sort_last(self):
+        # Stopped in its settle phase: no sample in the metrics window, so null figures.
+        st, r = self.s.post("/api/runs", dict(experiment(0.5, name="stopped settling", settle=3.0), pace="realtime"))
+        self.assertEqual(st, 201, r)
+        rid = r["id"]
+        self.s.wait_status(rid, ("running",))
+        self.assertEqual(self.s.post(f"/api/runs/{rid}/stop")[0], 202)
+        run = self.s.wait_status(rid)
+        self.assertEqual(run["status"], "stopped")
+        self.assertEqual(run["metrics"]["samples"], 0)
+        self.assertIsNone(run["metrics"]["e_rms"])
+        st, r = self.s.post("/api/runs", experiment(0.2, name="measured"))
+        self.s.wait_status(r["id"])
+        for key in ("e_rms", "e_rl", "e_max"):
+            for sort in (key, "-" + key):
+                st, page = self.s.get(f"/api/runs?sort={sort}&limit=500")
+                self.assertEqual(st, 200)
+                values = [(x["metrics"] or {}).get(key) for x in page["runs"]]
+                measured = [v for v in values if v is not None]
+                self.assertGreaterEqual(len(measured), 2)
+                self.assertEqual(values[:len(measured)], measured, f"{sort}: unmeasured runs last: {values}")
+                self.assertEqual(measured, sorted(measured, reverse=sort.startswith("-")), sort)
+                self.assertIn(rid, [x["id"] for x in page["runs"][len(measured):]])
+
+
+class ResponseLimits(unittest.TestCase):
+    def test_large_trace_answers_are_413_then_narrowed(self):
+        with harness.Server(extra=["--max-response-values", "25000"]) as s:
+            st, r = s.post("/api/runs", experiment(1.0))  # 5500 rows x 8 channels
+            rid = s.wait_status(r["id"])["id"]
+            for q in ("", "&format=csv", "&format=mat", "&format=mat73"):
+                st, r, h = s.request("GET", f"/api/runs/{rid}/trace?x=1{q}", raw=True)
+                self.assertEqual(st, 413, q)
+                err = json.loads(r)["error"]
+                for hint in ("from/to", "channels", "max_points"):
+                    self.assertIn(hint, err)
+            for q in ("channels=x", "max_points=1000", "from=0&to=0.5&channels=x,u"):
+                st, r = s.get(f"/api/runs/{rid}/trace?{q}")
+                self.assertEqual(st, 200, q)
+            st, r = s.post("/api/runs", experiment(1.0))
+            rid2 = s.wait_status(r["id"])["id"]
+            st, r = s.get(f"/api/compare?ids={rid},{rid2}&max_points=100000")
+            self.assertEqual(st, 413, r)
+            st, r = s.get(f"/api/compare?ids={rid},{rid2}")
+            self.assertEqual(st, 200)
+
+    def test_large_answers_are_built_two_at_a_time(self):
+        import threading
+        with harness.Server(extra=["--threads", "12"]) as s:
+            st, r = s.post("/api/runs", experiment(40.0))  # 200k rows x 8 channels: 1.6M values read per answer
+            rid = s.wait_status(r["id"], timeout=60)["id"]
+            results = []
+            go = threading.Barrier(12)
+
+            def fetch():
+                go.wait()
+                results.append(s.request("GET", f"/api/runs/{rid}/trace?max_points=1000", raw=True))
+
+            threads = [threading.Thread(target=fetch) for _ in range(12)]
+            for t in threads:
+                t.start()
+            for t in threads:
+                t.join()
+            statuses = sorted(st for st, _, _ in results)
+            self.assertTrue(set(statuses) <= {200, 503}, statuses)
+            self.assertGreaterEqual(statuses.count(200), 2, statuses)
+            self.assertGreaterEqual(statuses.count(503), 1, statuses)
+            for st, body, h in results:
+                if st == 503:
+                    self.assertIn("Retry-After", h)
+            st, r = s.get(f"/api/runs/{rid}/trace?max_points=1000")
+            self.assertEqual(st, 200, "slots come back")
+
 
 if __name__ == "__main__":
     unittest.main(argv=[sys.argv[0]] + [a for a in sys.argv[1:] if a.startswith("-")])

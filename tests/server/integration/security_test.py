@@ -82,6 +82,64 @@ class TokenAndOrigin(unittest.TestCase):
         self.assertEqual(h.get("Access-Control-Allow-Origin"), "http://localhost:5173")
 
 
+class HostCheck(unittest.TestCase):
+    """DNS rebinding: a page of evil.example that re-resolves to 127.0.0.1 sends Host: evil.example."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.s = harness.Server(extra=["--allow-host", "lab.example", "--allow-origin", "http://dev.example:5173"]).start()
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.s.cleanup()
+
+    def raw(self, head):
+        with socket.create_connection(("127.0.0.1", self.s.port), timeout=10) as c:
+            c.sendall(head.encode())
+            out = b""
+            while b"\r\n\r\n" not in out:
+                chunk = c.recv(4096)
+                if not chunk:
+                    break
+                out += chunk
+            return int(out.split()[1]), out
+
+    def test_foreign_host_is_refused(self):
+        p = self.s.port
+        st, r = self.s.post("/api/runs", {}, headers={"Host": f"evil.example:{p}", "Origin": f"http://evil.example:{p}"})
+        self.assertEqual(st, 421, r)
+        self.assertIn("evil.example", r["error"])
+        for path in ("/api/runs", "/api/health", "/"):
+            st, r = self.s.get(path, headers={"Host": f"evil.example:{p}"})
+            self.assertEqual(st, 421, path)
+        st, r = self.s.request("OPTIONS", "/api/runs", headers={"Host": "evil.example", "Origin": "http://evil.example"})
+        self.assertEqual(st, 421)
+        st, body = self.raw(f"GET /api/runs/1/stream HTTP/1.1\r\nHost: evil.example:{p}\r\nUpgrade: websocket\r\n"
+                            f"Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+                            f"Sec-WebSocket-Version: 13\r\nOrigin: http://evil.example:{p}\r\n\r\n")
+        self.assertEqual(st, 421, body)
+
+    def test_missing_host_on_http11_is_400(self):
+        st, body = self.raw("GET /api/health HTTP/1.1\r\n\r\n")
+        self.assertEqual(st, 400, body)
+        st, body = self.raw("GET /api/health HTTP/1.0\r\n\r\n")
+        self.assertEqual(st, 200, body)
+
+    def test_our_hosts_work(self):
+        p = self.s.port
+        for host in (f"127.0.0.1:{p}", f"localhost:{p}", "localhost", f"[::1]:{p}", f"lab.example:{p}",
+                     "dev.example:5173", "LOCALHOST."):
+            st, r = self.s.get("/api/health", headers={"Host": host})
+            self.assertEqual(st, 200, host)
+        st, r = self.s.post("/api/runs", experiment(0.1), headers={"Host": f"localhost:{p}",
+                                                                  "Origin": f"http://localhost:{p}"})
+        self.assertEqual(st, 201, r)
+        self.s.wait_status(r["id"])
+        ws = self.s.ws(f"/api/runs/{r['id']}/stream", headers={"Origin": f"http://127.0.0.1:{p}"})
+        self.assertEqual(ws.recv_json()["type"], "hello")
+        ws.close()
+
+
 class StartupRefusals(unittest.TestCase):
     def run_serve(self, *args):
         d = tempfile.mkdtemp(prefix="pealab-it-")
