@@ -1,6 +1,5 @@
 # core: pure C++ (signals, plant, control, backend, experiment). Links Eigen only.
 add_library(pealab_core STATIC
-  common/param_schema.cpp
   signal/reference.cpp
   plant/bouc_wen_hysteresis.cpp
   plant/pea_stage.cpp

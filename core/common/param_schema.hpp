@@ -5,7 +5,6 @@
 #include <cstddef>
 #include <optional>
 #include <span>
-#include <string>
 #include <string_view>
 
 namespace pealab {
@@ -33,8 +32,5 @@ inline std::optional<std::size_t> find_param(ParamSchema schema, std::string_vie
 inline bool param_in_range(const ParamSpec& spec, double value) noexcept {
   return std::isfinite(value) && value >= spec.min && value <= spec.max;
 }
-
-/// "must be in [min, max] unit" text for error messages.
-std::string describe_range(const ParamSpec& spec);
 
 }  // namespace pealab

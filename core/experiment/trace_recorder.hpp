@@ -12,14 +12,6 @@ class TraceRecorder {
   TraceRecorder(std::vector<std::string> channels, std::size_t capacity)
       : names_(std::move(channels)), capacity_(capacity), data_(names_.size() * capacity) {}
 
-  /// Real-time: appends one row (one value per channel, in channel order). Ignored when full.
-  void push(std::span<const double> row) noexcept {
-    if (size_ >= capacity_) return;
-    const std::size_t n = row.size() < names_.size() ? row.size() : names_.size();
-    for (std::size_t i = 0; i < n; ++i) data_[i * capacity_ + size_] = row[i];
-    ++size_;
-  }
-
   /// Real-time: writable storage of channel i, for the loop that owns the recorder; values
   /// written at index size() become visible with commit_row().
   double* column_data(std::size_t i) noexcept { return data_.data() + i * capacity_; }
