@@ -1,0 +1,69 @@
+#pragma once
+// RealtimeLoop: one thread, periodic at dt with absolute deadlines on CLOCK_MONOTONIC
+// (clock_nanosleep TIMER_ABSTIME). Setup locks memory (mlockall), takes SCHED_FIFO and pins a
+// CPU when the options ask for it and the process is permitted; each refusal falls back and is
+// reported once in `setup_notes()` (never logged from inside the loop).
+//
+// Per sample it measures wake-up latency (actual wake - scheduled deadline) and execution time
+// (the body's duration, read -> write), into preallocated histograms; the body reports the I/O
+// round trip. Nothing inside the loop allocates, locks or logs.
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace pealab::realtime {
+
+struct RealtimeOptions {
+  double dt_s = 2e-4;          ///< period
+  bool lock_memory = true;     ///< mlockall(MCL_CURRENT | MCL_FUTURE) for the run
+  int fifo_priority = 0;       ///< SCHED_FIFO priority 1..99; 0 = leave the scheduler alone
+  int cpu = -1;                ///< pin to this CPU; -1 = no pinning
+  /// Overrun policy: 0 = count and go on; N > 0 = stop with kOverruns after N consecutive overruns.
+  int max_consecutive_overruns = 0;
+};
+
+/// p50 / p99 / max of one measured quantity (microseconds); NaN-free: zeros when no samples.
+struct Percentiles {
+  double p50 = 0.0, p99 = 0.0, max = 0.0;
+};
+
+/// What a run stores as `timing` (GET /api/runs/{id}.timing).
+struct TimingReport {
+  Percentiles wake_latency_us, exec_us, round_trip_us;
+  std::int64_t samples = 0, overruns = 0, lost = 0, late = 0;
+  /// Wake-up latency histogram: bins of `histogram_bin_us`, the last bin collects the rest.
+  double histogram_bin_us = 5.0;
+  std::vector<std::int64_t> wake_latency_histogram;
+  std::vector<std::string> setup_notes;  ///< e.g. "SCHED_FIFO refused (EPERM): running SCHED_OTHER"
+};
+
+/// What the body returns for each sample.
+enum class Tick { kContinue, kDone };
+
+/// The reason a loop ended.
+enum class LoopEnd { kDone, kOverruns, kStopped };
+
+class RealtimeLoop {
+ public:
+  explicit RealtimeLoop(RealtimeOptions options);
+
+  /// Runs `body(k, deadline_ns)` once per period on a new thread and joins it. `body` returns
+  /// kDone to end; it may set `round_trip_ns` (>= 0) for the I/O of its sample. `stop` ends the
+  /// loop at the next period. Histograms are preallocated before the first sample.
+  using Body = std::function<Tick(std::int64_t k, std::int64_t deadline_ns, std::int64_t& round_trip_ns)>;
+  LoopEnd run(const Body& body, const std::atomic<bool>& stop);
+
+  /// Figures of the last run() (call after it returned).
+  TimingReport report() const;
+  /// Live view while running: samples done and overruns so far (relaxed atomics).
+  std::int64_t samples_done() const noexcept;
+  std::int64_t overruns() const noexcept;
+
+ private:
+  RealtimeOptions options_;
+  // implementation detail: preallocated histograms, atomics, setup notes (the helper fills in)
+};
+
+}  // namespace pealab::realtime
