@@ -1,0 +1,61 @@
+#pragma once
+// What the lab admin's stages file (`pealab serve --stages FILE`) says about one stage: its I/O
+// settings, its calibration and its safety limits. Parsed and range-checked once, at server
+// start, by server/stages/stage_registry; a client can only choose a stage by name.
+#include <cstdint>
+#include <string>
+
+namespace pealab::stages {
+
+/// A linear converter: code c in [0, 2^bits - 1] <-> volts v = v_min + c (v_max - v_min)/(2^bits - 1),
+/// codes rounded half up and clamped like core's Quantizer (so a lockstep emulator run equals the
+/// in-process simulation bit for bit).
+struct Converter {
+  int bits = 16;
+  double v_min = 0.0, v_max = 10.0;
+};
+
+/// counts <-> V for the amplifier input (DAC) and the sensor output (ADC), and the sensor's
+/// V -> um: x_um = offset_um + um_per_v * v.
+struct Calibration {
+  Converter dac{16, 0.0, 10.0};
+  Converter adc{16, 0.0, 15.0};
+  double um_per_v = 1.0;
+  double offset_um = 0.0;
+};
+
+/// Safety limits, enforced below the controller for every command (HardwareStage).
+struct SafetyLimits {
+  double u_min = 0.0, u_max = 10.0;  ///< V: every command is clamped here
+  double max_slew = 1e5;             ///< V/s: |u_k - u_{k-1}| <= max_slew dt
+  double x_min = -1.0, x_max = 16.0; ///< um: a measurement outside faults the run
+  double safe_u = 0.0;               ///< V: where the output goes on any fault, stop or shutdown
+  double ramp_time = 0.1;            ///< s: how long the ramp to safe_u takes at most
+  int max_lost = 5;                  ///< consecutive samples without a measurement = link lost
+};
+
+/// The UDP hardware-in-the-loop link (server/hil/protocol.hpp).
+struct UdpSettings {
+  std::string address = "127.0.0.1:9750";  ///< HOST:PORT of the far side
+  double reply_timeout_s = -1.0;           ///< wait for a reply at most this; < 0: until the next deadline
+};
+
+/// A Comedi DAQ board (libcomedi): analog output to the amplifier, analog input from the sensor.
+struct ComediSettings {
+  std::string device = "/dev/comedi0";
+  int ao_subdevice = -1, ao_channel = 0, ao_range = 0;  ///< -1: the first AO subdevice
+  int ai_subdevice = -1, ai_channel = 0, ai_range = 0;  ///< -1: the first AI subdevice
+  std::string ai_aref = "ground";                      ///< ground | common | diff | other
+};
+
+struct StageConfig {
+  std::string name;     ///< what experiments name: {"backend": {"type": "stage", "name": ...}}
+  std::string backend;  ///< "udp" | "comedi"
+  std::string description;
+  UdpSettings udp;
+  ComediSettings comedi;
+  Calibration calibration;
+  SafetyLimits safety;
+};
+
+}  // namespace pealab::stages
