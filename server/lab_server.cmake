@@ -28,6 +28,7 @@ target_sources(pealab_server PRIVATE
   api/suites_routes.cpp
   api/static_files.cpp
   api/trace_table.cpp
+  realtime/realtime_loop.cpp
   ${PEALAB_OPENAPI_CPP}
 )
 target_link_libraries(pealab_server PUBLIC Boost::headers spdlog::spdlog PkgConfig::MATIO)

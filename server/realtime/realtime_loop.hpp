@@ -52,6 +52,11 @@ class RealtimeLoop {
   /// Runs `body(k, deadline_ns)` once per period on a new thread and joins it. `body` returns
   /// kDone to end; it may set `round_trip_ns` (>= 0) for the I/O of its sample. `stop` ends the
   /// loop at the next period. Histograms are preallocated before the first sample.
+  ///
+  /// Sample k is scheduled at t_k = t_0 + k dt (t_0: one period after the call); `deadline_ns`
+  /// is t_{k+1}, the end of the sample's period: a body returning after it is an overrun. The
+  /// schedule never slips: after an overrun the next wake-up is immediate (its latency counts).
+  /// An exception thrown by `body` ends the loop and is rethrown from run() after the join.
   using Body = std::function<Tick(std::int64_t k, std::int64_t deadline_ns, std::int64_t& round_trip_ns)>;
   LoopEnd run(const Body& body, const std::atomic<bool>& stop);
 
@@ -62,8 +67,22 @@ class RealtimeLoop {
   std::int64_t overruns() const noexcept;
 
  private:
+  /// Fine histogram of one quantity: 0.1 us bins below 1 ms, 10 us bins to 100 ms, the last
+  /// bin collects the rest; the exact maximum is kept beside it. Allocated once, before the loop.
+  struct Histogram {
+    std::vector<std::int64_t> bins;
+    std::int64_t count = 0, max_ns = 0;
+    void reset();
+    void add(std::int64_t ns) noexcept;
+    Percentiles percentiles() const;
+  };
+  void setup_thread();  // mlockall / SCHED_FIFO / pinning, on the loop's thread; fills notes_
+
   RealtimeOptions options_;
-  // implementation detail: preallocated histograms, atomics, setup notes (the helper fills in)
+  Histogram wake_, exec_, round_trip_;
+  std::vector<std::string> notes_;
+  bool locked_memory_ = false;
+  std::atomic<std::int64_t> samples_{0}, overruns_{0};
 };
 
 }  // namespace pealab::realtime

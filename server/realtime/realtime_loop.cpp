@@ -1,0 +1,227 @@
+// RealtimeLoop: the periodic thread of a hardware run (realtime_loop.hpp). Absolute deadlines on
+// CLOCK_MONOTONIC, so the period never drifts by the body's duration or by wake-up jitter.
+#include "realtime/realtime_loop.hpp"
+
+#include <pthread.h>
+#include <sched.h>
+#include <sys/mman.h>
+#include <time.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <exception>
+#include <stdexcept>
+#include <thread>
+
+namespace pealab::realtime {
+
+namespace {
+
+constexpr std::int64_t kNsPerS = 1'000'000'000;
+constexpr std::int64_t kFineNs = 100;              // 0.1 us bins ...
+constexpr std::int64_t kFineLimitNs = 1'000'000;   // ... below 1 ms
+constexpr std::int64_t kCoarseNs = 10'000;         // 10 us bins ...
+constexpr std::int64_t kCoarseLimitNs = 100'000'000;  // ... below 100 ms
+constexpr std::size_t kFineBins = kFineLimitNs / kFineNs;
+constexpr std::size_t kCoarseBins = (kCoarseLimitNs - kFineLimitNs) / kCoarseNs;
+constexpr std::size_t kBins = kFineBins + kCoarseBins + 1;  // + the overflow bin
+constexpr std::size_t kReportBins = 200;                   // 5 us bins: 0 .. 1 ms, last = rest
+constexpr double kReportBinUs = 5.0;
+
+std::int64_t now_ns() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
+}
+
+timespec to_timespec(std::int64_t ns) noexcept {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(ns / kNsPerS);
+  ts.tv_nsec = static_cast<long>(ns % kNsPerS);
+  return ts;
+}
+
+// Sleeps until the absolute time t (CLOCK_MONOTONIC); a signal's EINTR resumes the same sleep.
+void sleep_until(std::int64_t t) noexcept {
+  const timespec ts = to_timespec(t);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+
+std::size_t bin_of(std::int64_t ns) noexcept {
+  if (ns < 0) ns = 0;
+  if (ns < kFineLimitNs) return static_cast<std::size_t>(ns / kFineNs);
+  if (ns < kCoarseLimitNs) return kFineBins + static_cast<std::size_t>((ns - kFineLimitNs) / kCoarseNs);
+  return kBins - 1;
+}
+
+// Upper edge (ns) of a fine-histogram bin: a percentile is reported conservatively.
+std::int64_t upper_edge(std::size_t bin) noexcept {
+  if (bin < kFineBins) return static_cast<std::int64_t>(bin + 1) * kFineNs;
+  if (bin < kBins - 1) return kFineLimitNs + static_cast<std::int64_t>(bin - kFineBins + 1) * kCoarseNs;
+  return kCoarseLimitNs;
+}
+
+std::string errno_text(int err) { return std::strerror(err); }
+
+// mlockall is process-wide: the first loop to lock it and the last to finish unlock it.
+std::atomic<int> g_locked_loops{0};
+
+}  // namespace
+
+void RealtimeLoop::Histogram::reset() {
+  bins.assign(kBins, 0);
+  count = 0;
+  max_ns = 0;
+}
+
+void RealtimeLoop::Histogram::add(std::int64_t ns) noexcept {
+  if (ns < 0) ns = 0;
+  ++bins[bin_of(ns)];
+  ++count;
+  if (ns > max_ns) max_ns = ns;
+}
+
+Percentiles RealtimeLoop::Histogram::percentiles() const {
+  Percentiles out;
+  if (count == 0) return out;
+  // The q-quantile is the smallest value with at least ceil(q count) samples at or below it.
+  auto quantile = [&](double q) {
+    const auto rank = std::max<std::int64_t>(1, static_cast<std::int64_t>(std::ceil(q * static_cast<double>(count))));
+    std::int64_t seen = 0;
+    for (std::size_t b = 0; b < bins.size(); ++b) {
+      seen += bins[b];
+      if (seen >= rank) return static_cast<double>(std::min(upper_edge(b), max_ns)) / 1e3;
+    }
+    return static_cast<double>(max_ns) / 1e3;
+  };
+  out.p50 = quantile(0.50);
+  out.p99 = quantile(0.99);
+  out.max = static_cast<double>(max_ns) / 1e3;
+  return out;
+}
+
+RealtimeLoop::RealtimeLoop(RealtimeOptions options) : options_(options) {
+  if (!(options_.dt_s > 0.0) || !std::isfinite(options_.dt_s) || options_.dt_s > 10.0)
+    throw std::invalid_argument("realtime: dt_s must be in (0, 10] s");
+  if (options_.fifo_priority < 0 || options_.fifo_priority > 99)
+    throw std::invalid_argument("realtime: fifo_priority must be 0 (off) or 1..99");
+  if (options_.max_consecutive_overruns < 0)
+    throw std::invalid_argument("realtime: max_consecutive_overruns must be >= 0");
+  wake_.reset();
+  exec_.reset();
+  round_trip_.reset();
+}
+
+// Runs on the loop's own thread before the first sample; every refusal is one note.
+void RealtimeLoop::setup_thread() {
+  if (options_.lock_memory) {
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+      locked_memory_ = true;
+      g_locked_loops.fetch_add(1);
+    } else {
+      notes_.push_back("mlockall refused (" + errno_text(errno) + "): memory not locked, page faults possible");
+    }
+  }
+  if (options_.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(options_.cpu, &set);
+    if (const int rc = pthread_setaffinity_np(pthread_self(), sizeof(set), &set); rc != 0)
+      notes_.push_back("pinning to CPU " + std::to_string(options_.cpu) + " refused (" + errno_text(rc) +
+                       "): running on any CPU");
+  }
+  if (options_.fifo_priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = options_.fifo_priority;
+    if (const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp); rc != 0)
+      notes_.push_back("SCHED_FIFO priority " + std::to_string(options_.fifo_priority) + " refused (" +
+                       errno_text(rc) + "): running SCHED_OTHER");
+  }
+  // Touch a stack region now so the loop does not fault it in (locked once touched).
+  volatile char stack[64 * 1024];
+  for (std::size_t i = 0; i < sizeof(stack); i += 4096) stack[i] = 0;
+}
+
+LoopEnd RealtimeLoop::run(const Body& body, const std::atomic<bool>& stop) {
+  wake_.reset();
+  exec_.reset();
+  round_trip_.reset();
+  notes_.clear();
+  samples_.store(0, std::memory_order_relaxed);
+  overruns_.store(0, std::memory_order_relaxed);
+  locked_memory_ = false;
+
+  LoopEnd end = LoopEnd::kDone;
+  std::exception_ptr error;
+  std::thread thread([&] {
+    setup_thread();
+    const auto dt = static_cast<std::int64_t>(std::llround(options_.dt_s * 1e9));
+    const int max_over = options_.max_consecutive_overruns;
+    int consecutive = 0;
+    std::int64_t scheduled = now_ns() + dt;
+    try {
+      for (std::int64_t k = 0;; ++k) {
+        sleep_until(scheduled);
+        const std::int64_t woke = now_ns();
+        wake_.add(woke - scheduled);
+        if (stop.load(std::memory_order_relaxed)) {
+          end = LoopEnd::kStopped;
+          break;
+        }
+        const std::int64_t deadline = scheduled + dt;
+        std::int64_t round_trip = -1;
+        const Tick tick = body(k, deadline, round_trip);
+        const std::int64_t finished = now_ns();
+        exec_.add(finished - woke);
+        if (round_trip >= 0) round_trip_.add(round_trip);
+        samples_.store(k + 1, std::memory_order_relaxed);
+        if (finished > deadline) {
+          overruns_.store(overruns_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+          if (max_over > 0 && ++consecutive >= max_over) {
+            end = LoopEnd::kOverruns;
+            break;
+          }
+        } else {
+          consecutive = 0;
+        }
+        if (tick == Tick::kDone) {
+          end = LoopEnd::kDone;
+          break;
+        }
+        scheduled = deadline;  // absolute: t_{k+1} = t_0 + (k+1) dt, never re-based on `finished`
+      }
+    } catch (...) {
+      error = std::current_exception();
+    }
+    if (locked_memory_ && g_locked_loops.fetch_sub(1) == 1) munlockall();
+  });
+  thread.join();
+  if (error) std::rethrow_exception(error);
+  return end;
+}
+
+TimingReport RealtimeLoop::report() const {
+  TimingReport r;
+  r.wake_latency_us = wake_.percentiles();
+  r.exec_us = exec_.percentiles();
+  r.round_trip_us = round_trip_.percentiles();
+  r.samples = samples_.load(std::memory_order_relaxed);
+  r.overruns = overruns_.load(std::memory_order_relaxed);
+  r.histogram_bin_us = kReportBinUs;
+  r.wake_latency_histogram.assign(kReportBins, 0);
+  const auto per_report_bin = static_cast<std::size_t>(kReportBinUs * 1e3) / static_cast<std::size_t>(kFineNs);
+  for (std::size_t b = 0; b < kBins; ++b) {
+    const std::size_t rb = b < kFineBins ? std::min(b / per_report_bin, kReportBins - 1) : kReportBins - 1;
+    r.wake_latency_histogram[rb] += wake_.bins[b];
+  }
+  r.setup_notes = notes_;
+  return r;
+}
+
+std::int64_t RealtimeLoop::samples_done() const noexcept { return samples_.load(std::memory_order_relaxed); }
+std::int64_t RealtimeLoop::overruns() const noexcept { return overruns_.load(std::memory_order_relaxed); }
+
+}  // namespace pealab::realtime

@@ -1,0 +1,1 @@
+pealab_test(realtime_loop_test realtime_loop_test.cpp pealab_server)

@@ -1,0 +1,186 @@
+// RealtimeLoop behaviour that could fail: sample count, absolute monotone deadlines, the overrun
+// policy with a body slower than the period, the stop flag, exceptions. No timing thresholds.
+#include "realtime/realtime_loop.hpp"
+
+#include <gtest/gtest.h>
+#include <time.h>
+
+#include <numeric>
+#include <stdexcept>
+#include <thread>
+#include <vector>
+
+namespace {
+
+using pealab::realtime::LoopEnd;
+using pealab::realtime::RealtimeLoop;
+using pealab::realtime::RealtimeOptions;
+using pealab::realtime::Tick;
+
+std::int64_t now_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+void busy_until(std::int64_t t) {
+  while (now_ns() < t) {
+  }
+}
+
+RealtimeOptions options(double dt, int max_overruns = 0) {
+  RealtimeOptions o;
+  o.dt_s = dt;
+  o.lock_memory = false;
+  o.max_consecutive_overruns = max_overruns;
+  return o;
+}
+
+TEST(RealtimeLoop, RunsUntilTheBodySaysDoneWithConsecutiveIndicesAndExactDeadlines) {
+  RealtimeLoop loop(options(1e-3));
+  std::vector<std::int64_t> ks, deadlines, entered;
+  ks.reserve(100);
+  deadlines.reserve(100);
+  entered.reserve(100);
+  std::atomic<bool> stop{false};
+  const auto end = loop.run(
+      [&](std::int64_t k, std::int64_t deadline, std::int64_t& rt) {
+        ks.push_back(k);
+        deadlines.push_back(deadline);
+        entered.push_back(now_ns());
+        rt = 1000 * (k + 1);  // 1 .. 50 us
+        return k == 49 ? Tick::kDone : Tick::kContinue;
+      },
+      stop);
+  EXPECT_EQ(end, LoopEnd::kDone);
+  ASSERT_EQ(ks.size(), 50u);
+  for (std::size_t i = 0; i < ks.size(); ++i) EXPECT_EQ(ks[i], static_cast<std::int64_t>(i));
+  for (std::size_t i = 1; i < deadlines.size(); ++i) {
+    EXPECT_EQ(deadlines[i] - deadlines[i - 1], 1'000'000) << "absolute schedule: t_k = t_0 + k dt, at " << i;
+    // The body runs inside its own period: after t_k = deadline - dt.
+    EXPECT_GE(entered[i], deadlines[i] - 1'000'000) << i;
+  }
+  const auto r = loop.report();
+  EXPECT_EQ(r.samples, 50);
+  EXPECT_EQ(loop.samples_done(), 50);
+  EXPECT_EQ(r.round_trip_us.max, 50.0);
+  // Percentiles are the upper edges of 0.1 us bins (capped at the exact max).
+  EXPECT_GE(r.round_trip_us.p50, 25.0);
+  EXPECT_LE(r.round_trip_us.p50, 25.1 + 1e-9);
+  EXPECT_EQ(r.round_trip_us.p99, 50.0);
+  EXPECT_LE(r.wake_latency_us.p50, r.wake_latency_us.p99);
+  EXPECT_LE(r.wake_latency_us.p99, r.wake_latency_us.max);
+  EXPECT_LE(r.exec_us.p50, r.exec_us.max);
+  ASSERT_EQ(r.wake_latency_histogram.size(), 200u);
+  EXPECT_EQ(r.histogram_bin_us, 5.0);
+  EXPECT_EQ(std::accumulate(r.wake_latency_histogram.begin(), r.wake_latency_histogram.end(), std::int64_t{0}), 50);
+  EXPECT_TRUE(r.setup_notes.empty()) << r.setup_notes.front();
+}
+
+TEST(RealtimeLoop, FaultsAfterNConsecutiveOverrunsOfASlowBody) {
+  RealtimeLoop loop(options(1e-3, 3));
+  std::atomic<bool> stop{false};
+  int calls = 0;
+  const auto end = loop.run(
+      [&](std::int64_t, std::int64_t deadline, std::int64_t&) {
+        ++calls;
+        busy_until(deadline + 200'000);  // every sample ends 0.2 ms after its deadline
+        return calls >= 100 ? Tick::kDone : Tick::kContinue;
+      },
+      stop);
+  EXPECT_EQ(end, LoopEnd::kOverruns);
+  EXPECT_EQ(calls, 3);
+  EXPECT_EQ(loop.overruns(), 3);
+  EXPECT_EQ(loop.report().overruns, 3);
+}
+
+TEST(RealtimeLoop, OverrunsThatAreNotConsecutiveDoNotFault) {
+  // 50 ms periods: the sample after a forced overrun has ~50 ms of slack, so even a loaded
+  // machine does not make two overruns in a row (which would fault: the policy under test).
+  RealtimeLoop loop(options(50e-3, 2));
+  std::atomic<bool> stop{false};
+  const auto end = loop.run(
+      [&](std::int64_t k, std::int64_t deadline, std::int64_t&) {
+        if (k % 3 == 0) busy_until(deadline + 100'000);  // samples 0, 3, 6 overrun
+        return k == 6 ? Tick::kDone : Tick::kContinue;
+      },
+      stop);
+  EXPECT_EQ(end, LoopEnd::kDone);
+  EXPECT_EQ(loop.report().overruns, 3);
+  EXPECT_EQ(loop.report().samples, 7);
+}
+
+TEST(RealtimeLoop, CountAndGoOnPolicyNeverFaults) {
+  RealtimeLoop loop(options(1e-3, 0));
+  std::atomic<bool> stop{false};
+  const auto end = loop.run(
+      [&](std::int64_t k, std::int64_t deadline, std::int64_t&) {
+        busy_until(deadline + 100'000);
+        return k == 19 ? Tick::kDone : Tick::kContinue;
+      },
+      stop);
+  EXPECT_EQ(end, LoopEnd::kDone);
+  EXPECT_EQ(loop.report().overruns, 20);
+  EXPECT_EQ(loop.report().samples, 20);
+}
+
+TEST(RealtimeLoop, StopFlagEndsTheLoopAtTheNextPeriod) {
+  RealtimeLoop loop(options(1e-3));
+  std::atomic<bool> stop{false};
+  std::atomic<std::int64_t> calls{0};
+  std::thread stopper([&] {
+    while (loop.samples_done() < 5) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    stop.store(true);
+  });
+  const auto end = loop.run(
+      [&](std::int64_t, std::int64_t, std::int64_t&) {
+        calls.fetch_add(1);
+        return Tick::kContinue;  // never done on its own
+      },
+      stop);
+  stopper.join();
+  EXPECT_EQ(end, LoopEnd::kStopped);
+  EXPECT_GE(calls.load(), 5);
+  EXPECT_EQ(loop.report().samples, calls.load());
+  EXPECT_EQ(loop.report().round_trip_us.max, 0.0);  // no round trips reported: zeros, not NaN
+}
+
+TEST(RealtimeLoop, AnExceptionFromTheBodyIsRethrownAfterTheJoin) {
+  RealtimeLoop loop(options(1e-3));
+  std::atomic<bool> stop{false};
+  EXPECT_THROW(loop.run(
+                   [&](std::int64_t k, std::int64_t, std::int64_t&) -> Tick {
+                     if (k == 2) throw std::runtime_error("boom");
+                     return Tick::kContinue;
+                   },
+                   stop),
+               std::runtime_error);
+  EXPECT_EQ(loop.report().samples, 2);
+}
+
+TEST(RealtimeLoop, RefusedPrivilegesFallBackWithOneNoteEach) {
+  RealtimeOptions o = options(1e-3);
+  o.fifo_priority = 80;
+  o.cpu = 4096;  // no such CPU: pinning is always refused
+  o.lock_memory = true;
+  RealtimeLoop loop(o);
+  std::atomic<bool> stop{false};
+  const auto end = loop.run([&](std::int64_t k, std::int64_t, std::int64_t&) { return k == 3 ? Tick::kDone : Tick::kContinue; }, stop);
+  EXPECT_EQ(end, LoopEnd::kDone);
+  const auto notes = loop.report().setup_notes;
+  int pin_notes = 0;
+  for (const auto& n : notes) pin_notes += n.find("CPU 4096") != std::string::npos;
+  EXPECT_EQ(pin_notes, 1);
+  EXPECT_LE(notes.size(), 3u);  // at most one per refused request
+  EXPECT_EQ(loop.report().samples, 4);
+}
+
+TEST(RealtimeLoop, RejectsBadOptions) {
+  EXPECT_THROW(RealtimeLoop(options(0.0)), std::invalid_argument);
+  EXPECT_THROW(RealtimeLoop(options(-1e-3)), std::invalid_argument);
+  RealtimeOptions o = options(1e-3);
+  o.fifo_priority = 100;
+  EXPECT_THROW(RealtimeLoop{o}, std::invalid_argument);
+}
+
+}  // namespace
