@@ -29,6 +29,10 @@ target_sources(pealab_server PRIVATE
   api/static_files.cpp
   api/trace_table.cpp
   realtime/realtime_loop.cpp
+  hil/udp_socket.cpp
+  hil/udp_stage_io.cpp
+  hil/plant_emulator.cpp
+  cli/plantd_command.cpp
   ${PEALAB_OPENAPI_CPP}
 )
 target_link_libraries(pealab_server PUBLIC Boost::headers spdlog::spdlog PkgConfig::MATIO)

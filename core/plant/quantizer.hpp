@@ -13,11 +13,20 @@ class Quantizer {
   /// Quantised and clamped value; with quantisation off, only the clamp applies.
   double operator()(double v) const noexcept {
     if (!enabled_) return v < lo_ ? lo_ : (v > hi_ ? hi_ : v);
-    double code = std::floor((v - lo_) / q_ + 0.5);
-    if (!(code >= 0.0)) code = 0.0;  // also catches NaN
-    if (code > codes_) code = codes_;
-    return lo_ + code * q_;
+    return value(code(v));
   }
+  /// The converter code of v: floor((v - lo)/q + 0.5) clamped to [0, 2^bits - 1] (NaN -> 0).
+  /// A hardware link sends this code; value(code(v)) is bit for bit operator()(v).
+  double code(double v) const noexcept {
+    double c = std::floor((v - lo_) / q_ + 0.5);
+    if (!(c >= 0.0)) c = 0.0;  // also catches NaN
+    if (c > codes_) c = codes_;
+    return c;
+  }
+  /// The value of a code: lo + code q.
+  double value(double code) const noexcept { return lo_ + code * q_; }
+  /// The last code, 2^bits - 1.
+  double max_code() const noexcept { return codes_; }
   double step() const noexcept { return q_; }
   double lo() const noexcept { return lo_; }
   double hi() const noexcept { return hi_; }

@@ -9,6 +9,7 @@ void add_serve_command(CLI::App& app);
 void add_suite_command(CLI::App& app);
 void add_tune_command(CLI::App& app);
 void add_bench_command(CLI::App& app);
+void add_plantd_command(CLI::App& app);
 
 /// Evaluations `pealab tune` spends by default (the committed presets use this budget).
 inline constexpr int kDefaultTuneBudget = 600;

@@ -1,0 +1,198 @@
+#include "hil/udp_stage_io.hpp"
+
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+
+#include "hil/protocol.hpp"
+
+namespace pealab::hil {
+
+namespace {
+constexpr std::int64_t kResendNs = 100'000'000;  // begin is resent every 100 ms until acked
+
+std::string errno_text() { return std::strerror(errno); }
+}  // namespace
+
+UdpStageIo::UdpStageIo(stages::UdpSettings settings, stages::Calibration calibration)
+    : settings_(std::move(settings)),
+      calibration_(calibration),
+      dac_(calibration.dac),
+      adc_(calibration.adc),
+      peer_(resolve_address(settings_.address, "udp address")) {
+  if (!std::isfinite(calibration_.um_per_v) || !std::isfinite(calibration_.offset_um))
+    throw std::invalid_argument("udp calibration: um_per_v and offset_um must be finite");
+}
+
+UdpStageIo::~UdpStageIo() { close(); }
+
+void UdpStageIo::open() {
+  if (fd_ >= 0) return;
+  fd_ = ::socket(peer_.family, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd_ < 0) throw std::runtime_error("udp " + settings_.address + ": cannot create a socket: " + errno_text());
+  // connect(): send() goes to the far side and recv() accepts datagrams from it only.
+  if (::connect(fd_, reinterpret_cast<const sockaddr*>(&peer_.storage), peer_.length) != 0) {
+    const std::string why = errno_text();
+    ::close(fd_);
+    fd_ = -1;
+    throw std::runtime_error("udp " + settings_.address + ": cannot connect: " + why);
+  }
+}
+
+void UdpStageIo::begin(std::uint64_t seed, double u_hold, double dt_s) {
+  if (fd_ < 0) throw std::runtime_error("udp " + settings_.address + ": begin() before open()");
+  sent_ = received_ = late_ = lost_ = rejected_ = 0;
+  last_status_ = 0;
+  // Drop whatever a previous run left in the socket.
+  std::uint8_t buf[kPacketSize + 1];
+  while (::recv(fd_, buf, sizeof(buf), MSG_DONTWAIT) >= 0 || errno == ECONNREFUSED) {
+  }
+  static std::atomic<std::uint32_t> nonce{1};
+  Packet m;
+  m.type = MsgType::kBegin;
+  m.seq = nonce.fetch_add(1);  // the ack echoes it: a stale ack of another begin is not taken
+  m.dac_code = dac_.code(u_hold);
+  m.seed = seed;
+  m.dt_s = dt_s;
+  last_code_ = m.dac_code;
+  const std::int64_t give_up = monotonic_ns() + static_cast<std::int64_t>(begin_timeout_s_ * 1e9);
+  std::int64_t next_send = 0;
+  bool refused = false;
+  while (monotonic_ns() < give_up) {
+    if (monotonic_ns() >= next_send) {
+      m.t_host_ns = monotonic_ns();
+      const Bytes b = encode(m);
+      (void)::send(fd_, b.data(), b.size(), 0);
+      next_send = m.t_host_ns + kResendNs;
+    }
+    if (!wait_readable(fd_, std::min(next_send, give_up))) continue;
+    const ssize_t n = ::recv(fd_, buf, sizeof(buf), MSG_DONTWAIT);
+    if (n < 0) {
+      refused = refused || errno == ECONNREFUSED;
+      continue;
+    }
+    const auto r = decode({buf, static_cast<std::size_t>(n)});
+    if (!r) {
+      ++rejected_;
+      continue;
+    }
+    if (r->type != MsgType::kBeginAck || r->seq != m.seq) continue;
+    const std::int64_t now = monotonic_ns();
+    sample0_.ok = true;
+    sample0_.x_um = calibration_.offset_um + calibration_.um_per_v * adc_.volts(r->adc_code);
+    sample0_.round_trip_ns = now - r->t_host_ns;
+    sample0_.status = r->status;
+    last_status_ = r->status;
+    begun_ = true;
+    return;
+  }
+  throw std::runtime_error("udp " + settings_.address + ": no begin acknowledgement within " +
+                           std::to_string(begin_timeout_s_) + " s" +
+                           (refused ? " (connection refused: nothing listens there)"
+                                    : " (is pealab plantd or the stage's firmware listening?)"));
+}
+
+stages::IoSample UdpStageIo::read(std::int64_t k, std::int64_t deadline_ns) noexcept {
+  if (k <= 0) {
+    ++received_;
+    return sample0_;
+  }
+  const auto expected = static_cast<std::uint32_t>(k - 1);
+  std::int64_t until = deadline_ns;
+  if (settings_.reply_timeout_s >= 0.0) {
+    const std::int64_t t = last_send_ns_ + static_cast<std::int64_t>(settings_.reply_timeout_s * 1e9);
+    if (t < until) until = t;
+  }
+  std::uint8_t buf[kPacketSize + 1];
+  for (;;) {
+    const ssize_t n = ::recv(fd_, buf, sizeof(buf), MSG_DONTWAIT);
+    if (n >= 0) {
+      const auto r = decode({buf, static_cast<std::size_t>(n)});
+      if (!r) {
+        rejected_.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
+      if (r->type != MsgType::kReply) continue;  // acks of begin/safe: not a measurement
+      const auto behind = static_cast<std::int32_t>(expected - r->seq);  // wrap-safe
+      if (behind > 0) {  // the reply to an older command: its sample's deadline has passed
+        late_.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
+      if (behind < 0) continue;  // a reply to a command not sent yet: not ours
+      const std::int64_t now = monotonic_ns();
+      received_.fetch_add(1, std::memory_order_relaxed);
+      last_status_.store(r->status, std::memory_order_relaxed);
+      stages::IoSample s;
+      s.ok = true;
+      s.x_um = calibration_.offset_um + calibration_.um_per_v * adc_.volts(r->adc_code);
+      s.round_trip_ns = now - r->t_host_ns;
+      s.status = r->status;
+      return s;
+    }
+    if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR && errno != ECONNREFUSED) {
+      lost_.fetch_add(1, std::memory_order_relaxed);  // a broken socket: nothing will arrive
+      return {};
+    }
+    if (errno == EAGAIN || errno == EWOULDBLOCK) {
+      if (!wait_readable(fd_, until)) {
+        lost_.fetch_add(1, std::memory_order_relaxed);
+        return {};
+      }
+    }
+  }
+}
+
+double UdpStageIo::write(std::int64_t k, double u_v) noexcept {
+  Packet m;
+  m.type = MsgType::kCommand;
+  m.seq = static_cast<std::uint32_t>(k);
+  m.dac_code = dac_.code(u_v);
+  m.t_host_ns = monotonic_ns();
+  const Bytes b = encode(m);
+  if (fd_ >= 0) (void)::send(fd_, b.data(), b.size(), MSG_DONTWAIT);
+  last_send_ns_ = m.t_host_ns;
+  last_code_ = m.dac_code;
+  sent_.fetch_add(1, std::memory_order_relaxed);
+  return dac_.volts(m.dac_code);
+}
+
+void UdpStageIo::send_safe(double u_v) noexcept {
+  if (fd_ < 0) return;
+  Packet m;
+  m.type = MsgType::kSafe;
+  m.dac_code = dac_.code(u_v);
+  m.t_host_ns = monotonic_ns();
+  last_code_ = m.dac_code;
+  const Bytes b = encode(m);
+  (void)::send(fd_, b.data(), b.size(), MSG_DONTWAIT);
+}
+
+stages::IoCounters UdpStageIo::counters() const noexcept {
+  stages::IoCounters c;
+  c.sent = sent_.load(std::memory_order_relaxed);
+  c.received = received_.load(std::memory_order_relaxed);
+  c.late = late_.load(std::memory_order_relaxed);
+  c.lost = lost_.load(std::memory_order_relaxed);
+  return c;
+}
+
+void UdpStageIo::close() noexcept {
+  if (fd_ < 0) return;
+  if (begun_) {
+    Packet m;
+    m.type = MsgType::kSafe;
+    m.dac_code = last_code_;
+    m.t_host_ns = monotonic_ns();
+    const Bytes b = encode(m);
+    (void)::send(fd_, b.data(), b.size(), MSG_DONTWAIT);
+    begun_ = false;
+  }
+  ::close(fd_);
+  fd_ = -1;
+}
+
+}  // namespace pealab::hil
