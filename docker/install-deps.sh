@@ -12,6 +12,7 @@ PACKAGES=(
   libcli11-dev             # CLI parsing for build/pealab
   libspdlog-dev            # structured request logs
   libmatio-dev             # MATLAB .mat trace export
+  libcomedi-dev            # 0.11: the `comedi` stage backend (DAQ boards: AO to the amplifier, AI from the sensor)
   libgtest-dev libgmock-dev googletest  # unit and integration tests
   libbenchmark-dev         # Google Benchmark
   chromium                 # headless browser for the Playwright tests (/usr/bin/chromium)

@@ -4,6 +4,7 @@ find_package(Boost 1.74 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
+pkg_check_modules(COMEDI REQUIRED IMPORTED_TARGET comedilib)  # the `comedi` stage backend (DAQ boards)
 
 set(PEALAB_OPENAPI_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/openapi_document.cpp)
 add_custom_command(
@@ -32,9 +33,10 @@ target_sources(pealab_server PRIVATE
   hil/udp_socket.cpp
   hil/udp_stage_io.cpp
   hil/plant_emulator.cpp
+  hil/comedi_stage_io.cpp
   cli/plantd_command.cpp
   ${PEALAB_OPENAPI_CPP}
 )
-target_link_libraries(pealab_server PUBLIC Boost::headers spdlog::spdlog PkgConfig::MATIO)
+target_link_libraries(pealab_server PUBLIC Boost::headers spdlog::spdlog PkgConfig::MATIO PkgConfig::COMEDI)
 # One Asio/Beast configuration for every translation unit.
 target_compile_definitions(pealab_server PUBLIC BOOST_ASIO_NO_DEPRECATED BOOST_BEAST_USE_STD_STRING_VIEW)
