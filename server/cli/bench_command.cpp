@@ -61,7 +61,9 @@ void add_bench_command(CLI::App& app) {
       ->check(CLI::Validator([](std::string& s) { return std::isfinite(std::stod(s)) ? std::string() : "not a finite number: " + s; },
                              "FINITE"));
   cmd->add_option("--gains", opts->gains, "paper (Table 1) or tuned presets")->check(CLI::IsMember({"paper", "tuned"}));
-  cmd->callback([opts] {
+  add_bench_realtime_command(*cmd);
+  cmd->callback([opts, cmd] {
+    if (cmd->got_subcommand("realtime")) return;  // `pealab bench realtime` ran instead
     const int rc = run(*opts);
     if (rc != 0) throw CLI::RuntimeError(rc);
   });

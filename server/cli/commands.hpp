@@ -10,6 +10,8 @@ void add_suite_command(CLI::App& app);
 void add_tune_command(CLI::App& app);
 void add_bench_command(CLI::App& app);
 void add_plantd_command(CLI::App& app);
+/// `pealab bench realtime`, a subcommand of bench.
+void add_bench_realtime_command(CLI::App& bench);
 
 /// Evaluations `pealab tune` spends by default (the committed presets use this budget).
 inline constexpr int kDefaultTuneBudget = 600;

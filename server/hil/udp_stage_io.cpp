@@ -1,6 +1,8 @@
 #include "hil/udp_stage_io.hpp"
 
 #include <sys/socket.h>
+#include <sys/uio.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -16,6 +18,24 @@ namespace {
 constexpr std::int64_t kResendNs = 100'000'000;  // begin is resent every 100 ms until acked
 
 std::string errno_text() { return std::strerror(errno); }
+
+// When the datagram reached the host, on CLOCK_MONOTONIC: the kernel's SO_TIMESTAMPNS stamp
+// (CLOCK_REALTIME) moved by the realtime - monotonic offset of this instant; now without one.
+std::int64_t arrival_ns(const msghdr& msg) noexcept {
+  const std::int64_t mono = monotonic_ns();
+  for (const cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(const_cast<msghdr*>(&msg), const_cast<cmsghdr*>(c))) {
+    if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+      timespec stamp{}, real{};
+      std::memcpy(&stamp, CMSG_DATA(c), sizeof(stamp));
+      clock_gettime(CLOCK_REALTIME, &real);
+      const std::int64_t real_ns = static_cast<std::int64_t>(real.tv_sec) * 1'000'000'000 + real.tv_nsec;
+      const std::int64_t stamp_ns = static_cast<std::int64_t>(stamp.tv_sec) * 1'000'000'000 + stamp.tv_nsec;
+      const std::int64_t t = stamp_ns - (real_ns - mono);
+      return t <= mono ? t : mono;
+    }
+  }
+  return mono;
+}
 }  // namespace
 
 UdpStageIo::UdpStageIo(stages::UdpSettings settings, stages::Calibration calibration)
@@ -35,6 +55,10 @@ void UdpStageIo::open() {
   fd_ = ::socket(peer_.family, SOCK_DGRAM | SOCK_CLOEXEC, 0);
   if (fd_ < 0) throw std::runtime_error("udp " + settings_.address + ": cannot create a socket: " + errno_text());
   // connect(): send() goes to the far side and recv() accepts datagrams from it only.
+  // Kernel receive timestamps: the round trip ends when the reply reached the host, not when
+  // the loop got round to reading it (a free-running far side answers within the period).
+  const int on = 1;
+  (void)::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof(on));
   if (::connect(fd_, reinterpret_cast<const sockaddr*>(&peer_.storage), peer_.length) != 0) {
     const std::string why = errno_text();
     ::close(fd_);
@@ -108,8 +132,15 @@ stages::IoSample UdpStageIo::read(std::int64_t k, std::int64_t deadline_ns) noex
     if (t < until) until = t;
   }
   std::uint8_t buf[kPacketSize + 1];
+  alignas(cmsghdr) std::uint8_t control[CMSG_SPACE(sizeof(timespec))];
   for (;;) {
-    const ssize_t n = ::recv(fd_, buf, sizeof(buf), MSG_DONTWAIT);
+    iovec iov{buf, sizeof(buf)};
+    msghdr msg{};
+    msg.msg_iov = &iov;
+    msg.msg_iovlen = 1;
+    msg.msg_control = control;
+    msg.msg_controllen = sizeof(control);
+    const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT);
     if (n >= 0) {
       const auto r = decode({buf, static_cast<std::size_t>(n)});
       if (!r) {
@@ -123,7 +154,7 @@ stages::IoSample UdpStageIo::read(std::int64_t k, std::int64_t deadline_ns) noex
         continue;
       }
       if (behind < 0) continue;  // a reply to a command not sent yet: not ours
-      const std::int64_t now = monotonic_ns();
+      const std::int64_t now = arrival_ns(msg);
       received_.fetch_add(1, std::memory_order_relaxed);
       last_status_.store(r->status, std::memory_order_relaxed);
       stages::IoSample s;

@@ -5,6 +5,7 @@
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/prctl.h>
 #include <time.h>
 
 #include <algorithm>
@@ -140,6 +141,9 @@ void RealtimeLoop::setup_thread() {
       notes_.push_back("SCHED_FIFO priority " + std::to_string(options_.fifo_priority) + " refused (" +
                        errno_text(rc) + "): running SCHED_OTHER");
   }
+  // Timer slack 1 ns: a SCHED_OTHER thread's absolute sleeps would otherwise end up to 50 us
+  // late by design (the kernel's default slack; SCHED_FIFO threads have none).
+  (void)prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
   // Touch a stack region now so the loop does not fault it in (locked once touched).
   volatile char stack[64 * 1024];
   for (std::size_t i = 0; i < sizeof(stack); i += 4096) stack[i] = 0;
