@@ -32,7 +32,7 @@ struct Percentiles {
 /// What a run stores as `timing` (GET /api/runs/{id}.timing).
 struct TimingReport {
   Percentiles wake_latency_us, exec_us, round_trip_us;
-  std::int64_t samples = 0, overruns = 0, lost = 0, late = 0;
+  std::int64_t samples = 0, overruns = 0, lost = 0, late = 0;  ///< lost/late: the caller copies StageIo::counters()
   /// Wake-up latency histogram: bins of `histogram_bin_us`, the last bin collects the rest.
   double histogram_bin_us = 5.0;
   std::vector<std::int64_t> wake_latency_histogram;
