@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
@@ -18,6 +19,12 @@ namespace {
 constexpr std::int64_t kResendNs = 100'000'000;  // begin is resent every 100 ms until acked
 
 std::string errno_text() { return std::strerror(errno); }
+
+std::string seconds_text(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%g", s);
+  return buf;
+}
 
 // When the datagram reached the host, on CLOCK_MONOTONIC: the kernel's SO_TIMESTAMPNS stamp
 // (CLOCK_REALTIME) moved by the realtime - monotonic offset of this instant; now without one.
@@ -115,7 +122,7 @@ void UdpStageIo::begin(std::uint64_t seed, double u_hold, double dt_s) {
     return;
   }
   throw std::runtime_error("udp " + settings_.address + ": no begin acknowledgement within " +
-                           std::to_string(begin_timeout_s_) + " s" +
+                           seconds_text(begin_timeout_s_) + " s" +
                            (refused ? " (connection refused: nothing listens there)"
                                     : " (is pealab plantd or the stage's firmware listening?)"));
 }

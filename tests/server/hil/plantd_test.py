@@ -135,6 +135,32 @@ class PlantdTest(unittest.TestCase):
             client.stdout.close()
             d.close()
 
+    def test_watchdog_after_kill_9_of_pealab_driving_it(self):
+        """The host side is pealab itself (`pealab bench realtime`: RealtimeLoop + UdpStageIo)."""
+        d = Plantd("--mode", "free", "--watchdog-ms", str(self.W))
+        host = subprocess.Popen([PEALAB, "bench", "realtime", "--address", f"127.0.0.1:{d.port}",
+                                 "--seconds", "60", "--rate", "1000", "--fifo", "0", "--no-mlock"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            time.sleep(1.0)  # begin acknowledged, commands flowing
+            self.assertIsNone(host.poll(), "pealab bench realtime ended early")
+            self.assertIsNone(d.readline(0.0), "watchdog tripped while pealab was driving")
+            host.send_signal(signal.SIGKILL)
+            host.wait(5)
+            t_kill = time.monotonic()
+            line = d.readline((self.W + self.MARGIN) / 1000)
+            elapsed = (time.monotonic() - t_kill) * 1000
+            self.assertIsNotNone(line, f"plantd not safe within {self.W + self.MARGIN} ms of kill -9 of pealab")
+            self.assertIn("watchdog", line)
+            self.assertIn("safe", line)
+            print(f"watchdog line {elapsed:.0f} ms after kill -9 of pealab (W = {self.W} ms)", file=sys.stderr)
+        finally:
+            if host.poll() is None:
+                host.kill()
+                host.wait()
+            rest = d.close()
+        self.assertRegex(rest, r"[1-9]\d* commands", "pealab drove plantd before the kill")
+
     def test_malformed_datagrams_get_no_answer(self):
         d = Plantd("--watchdog-ms", "0")
         try:
