@@ -89,7 +89,7 @@ void UdpStageIo::begin(std::uint64_t seed, double u_hold, double dt_s) {
   m.dac_code = dac_.code(u_hold);
   m.seed = seed;
   m.dt_s = dt_s;
-  last_code_ = m.dac_code;
+  last_code_.store(m.dac_code, std::memory_order_relaxed);
   const std::int64_t give_up = monotonic_ns() + static_cast<std::int64_t>(begin_timeout_s_ * 1e9);
   std::int64_t next_send = 0;
   bool refused = false;
@@ -193,7 +193,7 @@ double UdpStageIo::write(std::int64_t k, double u_v) noexcept {
   const Bytes b = encode(m);
   if (fd_ >= 0) (void)::send(fd_, b.data(), b.size(), MSG_DONTWAIT);
   last_send_ns_ = m.t_host_ns;
-  last_code_ = m.dac_code;
+  last_code_.store(m.dac_code, std::memory_order_relaxed);
   sent_.fetch_add(1, std::memory_order_relaxed);
   return dac_.volts(m.dac_code);
 }
@@ -204,7 +204,7 @@ void UdpStageIo::send_safe(double u_v) noexcept {
   m.type = MsgType::kSafe;
   m.dac_code = dac_.code(u_v);
   m.t_host_ns = monotonic_ns();
-  last_code_ = m.dac_code;
+  last_code_.store(m.dac_code, std::memory_order_relaxed);
   const Bytes b = encode(m);
   (void)::send(fd_, b.data(), b.size(), MSG_DONTWAIT);
 }
@@ -223,7 +223,7 @@ void UdpStageIo::close() noexcept {
   if (begun_) {
     Packet m;
     m.type = MsgType::kSafe;
-    m.dac_code = last_code_;
+    m.dac_code = last_code_.load(std::memory_order_relaxed);
     m.t_host_ns = monotonic_ns();
     const Bytes b = encode(m);
     (void)::send(fd_, b.data(), b.size(), MSG_DONTWAIT);

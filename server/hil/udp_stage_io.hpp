@@ -54,7 +54,7 @@ class UdpStageIo final : public stages::StageIo {
   SocketAddress peer_;
   int fd_ = -1;
   double begin_timeout_s_ = 1.0;
-  std::uint32_t last_code_ = 0;
+  std::atomic<std::uint32_t> last_code_{0};  // send_safe() may come from another thread (e-stop)
   bool begun_ = false;
   stages::IoSample sample0_;
   std::int64_t last_send_ns_ = 0;

@@ -40,5 +40,16 @@ TEST(Quantizer, DisabledOnlyClamps) {
   EXPECT_DOUBLE_EQ(q(-0.1), 0.0);
 }
 
+// A link sends code(v); value(code(v)) must be operator()(v) bit for bit (server/hil relies on it).
+TEST(Quantizer, CodeAndValueAreTheQuantisationSplitInTwo) {
+  const Quantizer adc(0.0, 20.0, 16);
+  EXPECT_EQ(adc.max_code(), 65535.0);
+  for (double v = -1.0; v < 21.0; v += 0.0137) EXPECT_EQ(adc.value(adc.code(v)), adc(v)) << v;
+  EXPECT_EQ(adc.code(-5.0), 0.0);
+  EXPECT_EQ(adc.code(25.0), 65535.0);
+  EXPECT_EQ(adc.code(std::nan("")), 0.0);
+  EXPECT_EQ(adc.code(adc(7.3)), adc.code(7.3));  // a quantised value maps back to its own code
+}
+
 }  // namespace
 }  // namespace pealab
