@@ -1,5 +1,9 @@
 # db: RunStore over SQLite (schema.sql + numbered migrations, embedded at build time).
 find_package(SQLite3 REQUIRED)
+find_package(PkgConfig REQUIRED)
+# Trace blobs: zstd (Debian libzstd-dev) and XXH64 checksums (Debian libxxhash-dev).
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 
 file(GLOB PEALAB_MIGRATIONS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/migrations/*.sql)
 set(PEALAB_EMBEDDED_SQL ${CMAKE_CURRENT_BINARY_DIR}/generated/embedded_sql.cpp)
@@ -14,8 +18,10 @@ add_custom_command(
 add_library(pealab_db STATIC
   sqlite.cpp
   run_store.cpp
+  trace_codec.cpp
+  db_files.cpp
   ${PEALAB_EMBEDDED_SQL}
 )
 target_include_directories(pealab_db PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(pealab_db PUBLIC SQLite::SQLite3 Threads::Threads)
+target_link_libraries(pealab_db PUBLIC SQLite::SQLite3 Threads::Threads PRIVATE PkgConfig::ZSTD PkgConfig::XXHASH)
 target_compile_features(pealab_db PUBLIC cxx_std_20)

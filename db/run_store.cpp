@@ -4,8 +4,10 @@
 #include <bit>
 #include <cstring>
 
+#include "db/db_files.hpp"
 #include "db/migrations.hpp"
 #include "db/sqlite.hpp"
+#include "db/trace_codec.hpp"
 
 namespace pealab::db {
 
@@ -43,7 +45,14 @@ void from_le_bytes(const std::byte* p, std::size_t n_values, std::vector<double>
 // Fixed SQL texts, so each is prepared once per connection.
 const std::string kRunColumns =
     "id, name, scenario, status, pace, controller, backend, config, dt, total_steps, steps_done, created_at, "
-    "started_at, finished_at, metrics, error, version, suite_id, finals";
+    "started_at, finished_at, metrics, error, version, suite_id, finals, events_dropped";
+// The list view needs no config (it can be megabytes): NULL in its place.
+const std::string kListColumns =
+    "id, name, scenario, status, pace, controller, backend, NULL, dt, total_steps, steps_done, created_at, "
+    "started_at, finished_at, metrics, error, version, suite_id, finals, events_dropped";
+
+bool is_full(const DbError& e) { return (e.code() & 0xff) == SQLITE_FULL; }
+bool is_read_only(const DbError& e) { return (e.code() & 0xff) == SQLITE_READONLY; }
 
 RunRow read_run(const Statement& s) {
   RunRow r;
@@ -66,6 +75,7 @@ RunRow read_run(const Statement& s) {
   r.version = s.text(16);
   r.suite_id = s.opt_int64(17);
   r.finals_json = s.opt_text(18);
+  r.events_dropped = s.int64(19);
   return r;
 }
 
@@ -129,22 +139,86 @@ RunStore::Lease RunStore::reader() {
   return Lease(r, std::unique_lock(r.mutex));
 }
 
-RunStore::RunStore(const std::string& path, Options options) : options_(std::move(options)) {
-  writer_ = std::make_unique<Connection>(path, true);
+RunStore::RunStore(const std::string& path, Options options)
+    : options_(std::move(options)), path_(path), reserve_path_(path + ".reserve") {
+  const bool existed = identity_of(path).has_value();
+  try {
+    writer_ = std::make_unique<Connection>(path, true);
+  } catch (const DbError& e) {
+    if (!existed) throw;
+    writer_ = std::make_unique<Connection>(path, Connection::Mode::kReadOnly);  // e.g. a read-only directory
+  }
   Connection& w = *writer_;
+  if (auto id = identity_of(path)) {
+    dev_ = id->dev;
+    ino_ = id->ino;
+  }
+  // Damage found at start is loud: better no server than one that serves a broken file.
+  {
+    auto s = w.prepare("PRAGMA quick_check");
+    std::string report;
+    while (s.step())
+      if (s.text(0) != "ok") report += (report.empty() ? "" : "; ") + s.text(0);
+    if (!report.empty())
+      throw DbError(SQLITE_CORRUPT, "database '" + path + "' is damaged (PRAGMA quick_check: " + report.substr(0, 400) +
+                                        "); restore it from a backup or move it away");
+  }
+  const int have = schema_version_of(w);
+  if (have > latest_schema_version())
+    throw DbError(SQLITE_ERROR, "database '" + path + "' has schema version " + std::to_string(have) +
+                                    ", newer than this pealab (" + std::to_string(latest_schema_version()) + ")");
+  if (w.read_only()) {
+    if (have < latest_schema_version())
+      throw DbError(SQLITE_READONLY, "database '" + path + "' is read-only and needs migrations to schema " +
+                                         std::to_string(latest_schema_version()) + " (it has " + std::to_string(have) +
+                                         "); make it writable once");
+    open_read_only("the database file '" + path + "' is read-only (file permissions or a read-only file system)");
+    return;
+  }
+  try {
+    prepare_writer(have);
+  } catch (const DbError& e) {
+    if (!is_full(e) && !is_read_only(e)) throw;
+    // A full disk at start: give the reserve back and try once more, else serve what is stored.
+    if (remove_file(reserve_path_)) {
+      try {
+        prepare_writer(schema_version_of(w));
+      } catch (const DbError& again) {
+        if (!is_full(again) && !is_read_only(again)) throw;
+        open_read_only("the disk is full: " + std::string(again.what()));
+        return;
+      }
+    } else {
+      open_read_only(std::string(is_full(e) ? "the disk is full: " : "the database cannot be written: ") + e.what());
+      return;
+    }
+  }
+  open_readers(static_cast<int>(Connection::Mode::kReadWrite));
+  ensure_reserve_locked();
+}
+
+int RunStore::schema_version_of(Connection& c) {
+  auto s = c.prepare("PRAGMA user_version");
+  s.step();
+  return static_cast<int>(s.int64(0));
+}
+
+void RunStore::prepare_writer(int have) {
+  Connection& w = *writer_;
+  // A new file gets incremental auto-vacuum before its first table; older ones get it below.
+  if (have == 0) w.exec_script("PRAGMA auto_vacuum = INCREMENTAL;");
   // WAL: readers never block the writer; synchronous=NORMAL in WAL keeps the database consistent
   // after a crash of the process or the OS (a power cut may lose the last commits, never corrupt).
   {
     auto s = w.prepare("PRAGMA journal_mode = WAL");
     s.step();
-    if (s.text(0) != "wal") throw DbError(SQLITE_ERROR, "cannot switch '" + path + "' to WAL mode");
+    if (s.text(0) != "wal") throw DbError(SQLITE_ERROR, "cannot switch '" + path_ + "' to WAL mode");
   }
   w.exec_script("PRAGMA synchronous = NORMAL;");
+  // Bounded WAL: checkpoint every wal_autocheckpoint pages, truncate to journal_size_limit after.
+  w.exec_script(("PRAGMA journal_size_limit = " + std::to_string(options_.journal_size_limit) + ";").c_str());
+  w.exec_script(("PRAGMA wal_autocheckpoint = " + std::to_string(options_.wal_autocheckpoint) + ";").c_str());
 
-  const int have = schema_version();
-  if (have > latest_schema_version())
-    throw DbError(SQLITE_ERROR, "database '" + path + "' has schema version " + std::to_string(have) +
-                                    ", newer than this pealab (" + std::to_string(latest_schema_version()) + ")");
   for (std::size_t i = 0; i < kMigrationCount; ++i) {
     const Migration& m = kMigrations[i];
     if (m.version <= have) continue;
@@ -159,14 +233,119 @@ RunStore::RunStore(const std::string& path, Options options) : options_(std::mov
       throw DbError(e.code(), std::string("migration ") + m.file + " failed: " + e.what());
     }
   }
+  // Databases made before 0004 have no auto-vacuum: deleted runs left free pages that never went
+  // back to the file system. Switching needs one VACUUM (a rewrite, up to the file's size again on
+  // disk while it runs); when it cannot run now (disk full) the next start tries again.
+  std::int64_t mode = 0;
+  {
+    auto s = w.prepare("PRAGMA auto_vacuum");
+    s.step();
+    mode = s.int64(0);
+  }
+  if (mode != 2) {
+    const auto before = file_bytes(path_);
+    try {
+      w.exec_script("PRAGMA auto_vacuum = INCREMENTAL; VACUUM;");
+      startup_note_ = "one-time VACUUM enabled incremental auto-vacuum (" + std::to_string(before) + " -> " +
+                      std::to_string(file_bytes(path_)) + " bytes)";
+    } catch (const DbError& e) {
+      startup_note_ = std::string("VACUUM to enable incremental auto-vacuum failed (retried at the next start): ") +
+                      e.what();
+    }
+  }
+}
 
+void RunStore::open_readers(int mode_int) {
+  const auto mode = static_cast<Connection::Mode>(mode_int);
+  readers_.clear();
   const int n = std::max(1, options_.readers);
   for (int i = 0; i < n; ++i) {
     auto r = std::make_unique<Reader>();
-    r->conn = std::make_unique<Connection>(path, false);
-    r->conn->exec_script("PRAGMA query_only = ON;");
+    r->conn = std::make_unique<Connection>(path_, mode);
+    if (mode == Connection::Mode::kReadWrite) r->conn->exec_script("PRAGMA query_only = ON;");
     readers_.push_back(std::move(r));
   }
+}
+
+void RunStore::open_read_only(const std::string& reason) {
+  status_ = "read_only";
+  reason_ = reason;
+  writable_ = false;
+  // A WAL database on a read-only file system has no WAL index to share: open it immutable.
+  try {
+    open_readers(static_cast<int>(Connection::Mode::kReadOnly));
+    auto c = reader();
+    c->prepare("SELECT count(*) FROM runs").step();
+  } catch (const DbError&) {
+    open_readers(static_cast<int>(Connection::Mode::kImmutable));
+  }
+}
+
+StoreHealth RunStore::health() {
+  StoreHealth h;
+  {
+    std::lock_guard lock(writer_mutex_);
+    check_file_locked();
+    h.status = status_;
+    h.reason = reason_;
+  }
+  h.free_bytes = free_bytes(path_);
+  h.db_bytes = file_bytes(path_);
+  h.wal_bytes = file_bytes(path_ + "-wal");
+  h.reserve_bytes = file_bytes(reserve_path_);
+  return h;
+}
+
+bool RunStore::writable() {
+  std::lock_guard lock(writer_mutex_);
+  check_file_locked();
+  return writable_;
+}
+
+void RunStore::degrade_locked(std::string status, std::string reason) {
+  if (status_ == "degraded") return;  // the first reason stays
+  status_ = std::move(status);
+  reason_ = std::move(reason);
+  writable_ = false;
+}
+
+void RunStore::check_file_locked() {
+  if (!writable_ && status_ != "ok") return;
+  const auto now = identity_of(path_);
+  if (!now)
+    degrade_locked("degraded", "the database file '" + path_ +
+                                   "' was deleted while the server was running: nothing more is stored; restart the "
+                                   "server (with a good database file)");
+  else if (now->dev != dev_ || now->ino != ino_)
+    degrade_locked("degraded", "the database file '" + path_ +
+                                   "' was replaced by another file while the server was running: nothing more is "
+                                   "stored; restart the server");
+}
+
+void RunStore::ensure_reserve_locked() {
+  if (options_.reserve_bytes == 0 || !writable_) return;
+  if (file_bytes(reserve_path_) >= options_.reserve_bytes) return;
+  allocate_file(reserve_path_, options_.reserve_bytes);  // not there when the disk is full: retried later
+}
+
+template <class F>
+auto RunStore::write(F&& f, bool use_reserve) {
+  std::lock_guard lock(writer_mutex_);
+  check_file_locked();
+  if (!writable_) throw Unavailable("the database is " + status_ + ": " + reason_);
+  try {
+    return f(*writer_);
+  } catch (const DbError& e) {
+    if ((e.code() & 0xff) == SQLITE_READONLY) {
+      // e.g. SQLITE_READONLY_DBMOVED: the file went away under us.
+      degrade_locked("degraded", std::string("the database became read-only while serving: ") + e.what());
+      throw Unavailable("the database is " + status_ + ": " + reason_);
+    }
+    if (!is_full(e) || !use_reserve || !remove_file(reserve_path_)) throw;
+  }
+  // The disk was full and the reserve is given back: once more (the reserve comes back after
+  // the next delete frees space).
+  return f(*writer_);
 }
 
 RunStore::~RunStore() = default;
@@ -177,9 +356,7 @@ int RunStore::latest_schema_version() noexcept {
 
 int RunStore::schema_version() {
   std::lock_guard lock(writer_mutex_);
-  auto s = writer_->prepare("PRAGMA user_version");
-  s.step();
-  return static_cast<int>(s.int64(0));
+  return schema_version_of(*writer_);
 }
 
 void RunStore::insert_event(Connection& c, std::int64_t run_id, std::optional<double> t, const std::string& kind,
@@ -212,120 +389,169 @@ std::int64_t RunStore::insert_run(Connection& c, const NewRun& r) {
 }
 
 int RunStore::mark_interrupted(const std::string& reason) {
-  std::lock_guard lock(writer_mutex_);
-  Connection& c = *writer_;
-  Transaction tx(c);
-  std::vector<std::pair<std::int64_t, std::string>> ids;
-  {
-    auto s = c.prepare("SELECT id, status FROM runs WHERE status IN ('queued', 'running') ORDER BY id");
-    while (s.step()) ids.emplace_back(s.int64(0), s.text(1));
-  }
-  static const std::string sql = std::string("UPDATE runs SET status = 'interrupted', error = ?2, finished_at = ") +
-                                 kNow + " WHERE id = ?1";
-  for (const auto& [id, was] : ids) {
-    const std::string why = reason + " (the run was " + was + ")";
-    c.prepare(sql).bind(1, id).bind(2, why).exec();
-    insert_event(c, id, std::nullopt, "status", status_payload("interrupted", why));
-  }
-  tx.commit();
-  return static_cast<int>(ids.size());
+  if (!writable()) return 0;  // read-only: nothing can be marked (stop/delete still work later)
+  return write(
+      [&](Connection& c) {
+        Transaction tx(c);
+        std::vector<std::pair<std::int64_t, std::string>> ids;
+        {
+          auto s = c.prepare("SELECT id, status FROM runs WHERE status IN ('queued', 'running') ORDER BY id");
+          while (s.step()) ids.emplace_back(s.int64(0), s.text(1));
+        }
+        static const std::string sql = std::string("UPDATE runs SET status = 'interrupted', error = ?2, finished_at = ") +
+                                       kNow + " WHERE id = ?1";
+        for (const auto& [id, was] : ids) {
+          const std::string why = reason + " (the run was " + was + ")";
+          c.prepare(sql).bind(1, id).bind(2, why).exec();
+          insert_event(c, id, std::nullopt, "status", status_payload("interrupted", why));
+        }
+        tx.commit();
+        return static_cast<int>(ids.size());
+      },
+      true);
 }
 
 std::int64_t RunStore::create_run(const NewRun& run) {
-  std::lock_guard lock(writer_mutex_);
-  Transaction tx(*writer_);
-  const std::int64_t id = insert_run(*writer_, run);
-  tx.commit();
-  return id;
+  return write([&](Connection& c) {
+    Transaction tx(c);
+    const std::int64_t id = insert_run(c, run);
+    tx.commit();
+    return id;
+  });
 }
 
 bool RunStore::start_run(std::int64_t id) {
-  std::lock_guard lock(writer_mutex_);
-  Connection& c = *writer_;
-  Transaction tx(c);
-  static const std::string sql =
-      std::string("UPDATE runs SET status = 'running', started_at = ") + kNow + " WHERE id = ?1 AND status = 'queued'";
-  c.prepare(sql).bind(1, id).exec();
-  if (c.changes() == 0) return false;
-  insert_event(c, id, std::nullopt, "status", status_payload("running", std::nullopt));
-  tx.commit();
-  return true;
+  return write([&](Connection& c) {
+    Transaction tx(c);
+    static const std::string sql = std::string("UPDATE runs SET status = 'running', started_at = ") + kNow +
+                                   " WHERE id = ?1 AND status = 'queued'";
+    c.prepare(sql).bind(1, id).exec();
+    if (c.changes() == 0) return false;
+    insert_event(c, id, std::nullopt, "status", status_payload("running", std::nullopt));
+    tx.commit();
+    return true;
+  });
 }
 
 bool RunStore::finish_run(std::int64_t id, const std::string& status, const std::optional<std::string>& error) {
-  std::lock_guard lock(writer_mutex_);
-  Connection& c = *writer_;
-  Transaction tx(c);
-  static const std::string sql = std::string("UPDATE runs SET status = ?2, error = ?3, finished_at = ") + kNow +
-                                 " WHERE id = ?1 AND status IN ('queued', 'running')";
-  c.prepare(sql).bind(1, id).bind(2, status).bind(3, error).exec();
-  if (c.changes() == 0) return false;
-  insert_event(c, id, std::nullopt, "status", status_payload(status, error));
-  tx.commit();
-  return true;
+  // A final state is small and must get stored: it may use the reserve.
+  return write(
+      [&](Connection& c) {
+        Transaction tx(c);
+        static const std::string sql = std::string("UPDATE runs SET status = ?2, error = ?3, finished_at = ") + kNow +
+                                       " WHERE id = ?1 AND status IN ('queued', 'running')";
+        c.prepare(sql).bind(1, id).bind(2, status).bind(3, error).exec();
+        if (c.changes() == 0) return false;
+        insert_event(c, id, std::nullopt, "status", status_payload(status, error));
+        tx.commit();
+        return true;
+      },
+      true);
 }
 
 bool RunStore::save_result(std::int64_t id, const RunResult& r) {
-  std::lock_guard lock(writer_mutex_);
-  Connection& c = *writer_;
-  Transaction tx(c);
-  static const std::string upd =
-      std::string("UPDATE runs SET status = ?2, error = ?3, metrics = ?4, e_rl = ?5, e_rms = ?6, e_max = ?7, "
-                  "steps_done = ?8, finals = ?9, finished_at = ") +
-      kNow + " WHERE id = ?1 AND status IN ('queued', 'running')";
-  c.prepare(upd)
-      .bind(1, id)
-      .bind(2, r.status)
-      .bind(3, r.error)
-      .bind(4, r.metrics_json)
-      .bind(5, r.e_rl)
-      .bind(6, r.e_rms)
-      .bind(7, r.e_max)
-      .bind(8, r.steps_done)
-      .bind(9, r.finals_json)
-      .exec();
-  if (c.changes() == 0) return false;
-  c.prepare("DELETE FROM traces WHERE run_id = ?1").bind(1, id).exec();
-  std::vector<std::byte> bytes;
+  // Encoded before taking the writer (compression is the costly part; readers and other writes
+  // need not wait for it).
+  const bool raw = options_.trace_encoding == trace_codec::kLegacyEncoding;
+  if (!raw && options_.trace_encoding != trace_codec::kEncoding)
+    throw DbError(SQLITE_ERROR, "unknown trace encoding '" + options_.trace_encoding + "'");
+  std::vector<trace_codec::Encoded> blobs;
   for (std::size_t i = 0; i < r.channels.size() && i < r.channel_names.size(); ++i) {
-    to_le_bytes(r.channels[i], bytes);
-    c.prepare("INSERT INTO traces (run_id, idx, channel, dt, samples, encoding, data) "
-              "VALUES (?1, ?2, ?3, ?4, ?5, 'f64le', ?6)")
+    if (raw) {
+      trace_codec::Encoded e;
+      to_le_bytes(r.channels[i], e.blob);
+      blobs.push_back(std::move(e));
+    } else {
+      blobs.push_back(trace_codec::encode(r.channels[i]));
+    }
+  }
+  return write([&](Connection& c) {
+    Transaction tx(c);
+    static const std::string upd =
+        std::string("UPDATE runs SET status = ?2, error = ?3, metrics = ?4, e_rl = ?5, e_rms = ?6, e_max = ?7, "
+                    "steps_done = ?8, finals = ?9, finished_at = ") +
+        kNow + " WHERE id = ?1 AND status IN ('queued', 'running')";
+    c.prepare(upd)
         .bind(1, id)
-        .bind(2, static_cast<std::int64_t>(i))
-        .bind(3, r.channel_names[i])
-        .bind(4, r.dt)
-        .bind(5, static_cast<std::int64_t>(r.channels[i].size()))
-        .bind_blob(6, bytes)
+        .bind(2, r.status)
+        .bind(3, r.error)
+        .bind(4, r.metrics_json)
+        .bind(5, r.e_rl)
+        .bind(6, r.e_rms)
+        .bind(7, r.e_max)
+        .bind(8, r.steps_done)
+        .bind(9, r.finals_json)
         .exec();
-  }
-  insert_event(c, id, std::nullopt, "status", r.final_event_json);
-  tx.commit();
-  return true;
+    if (c.changes() == 0) return false;
+    c.prepare("DELETE FROM traces WHERE run_id = ?1").bind(1, id).exec();
+    for (std::size_t i = 0; i < blobs.size(); ++i) {
+      auto s = c.prepare(
+          "INSERT INTO traces (run_id, idx, channel, dt, samples, encoding, data, checksum) "
+          "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)");
+      s.bind(1, id)
+          .bind(2, static_cast<std::int64_t>(i))
+          .bind(3, r.channel_names[i])
+          .bind(4, r.dt)
+          .bind(5, static_cast<std::int64_t>(r.channels[i].size()))
+          .bind(6, raw ? trace_codec::kLegacyEncoding : trace_codec::kEncoding)
+          .bind_blob(7, blobs[i].blob);
+      if (raw) s.bind_null(8);
+      else s.bind(8, static_cast<std::int64_t>(blobs[i].checksum));
+      s.exec();
+    }
+    insert_event(c, id, std::nullopt, "status", r.final_event_json);
+    tx.commit();
+    return true;
+  });
 }
 
-std::int64_t RunStore::append_event(std::int64_t run_id, std::optional<double> t, const std::string& kind,
-                                    const std::string& payload_json) {
-  std::lock_guard lock(writer_mutex_);
-  insert_event(*writer_, run_id, t, kind, payload_json);
-  return writer_->last_insert_rowid();
+std::optional<std::int64_t> RunStore::append_event(std::int64_t run_id, std::optional<double> t, const std::string& kind,
+                                                   const std::string& payload_json) {
+  return write([&](Connection& c) -> std::optional<std::int64_t> {
+    if (kind == "param" || kind == "warning") {
+      // Capped: a PATCH flood must not grow a run without bound; the excess is counted.
+      auto s = c.prepare("SELECT count(*) FROM events WHERE run_id = ?1 AND kind IN ('param', 'warning')");
+      s.bind(1, run_id);
+      s.step();
+      if (s.int64(0) >= options_.max_events) {
+        c.prepare("UPDATE runs SET events_dropped = events_dropped + 1 WHERE id = ?1").bind(1, run_id).exec();
+        return std::nullopt;
+      }
+    }
+    insert_event(c, run_id, t, kind, payload_json);
+    return c.last_insert_rowid();
+  });
 }
 
-RemoveResult RunStore::remove_run(std::int64_t id) {
-  std::lock_guard lock(writer_mutex_);
-  Connection& c = *writer_;
-  Transaction tx(c);
-  std::string status;
-  {
-    auto s = c.prepare("SELECT status FROM runs WHERE id = ?1");
-    s.bind(1, id);
-    if (!s.step()) return RemoveResult::kNotFound;
-    status = s.text(0);
+RemoveResult RunStore::remove_run(std::int64_t id, bool force) {
+  const RemoveResult result = write(
+      [&](Connection& c) {
+        Transaction tx(c);
+        std::string status;
+        {
+          auto s = c.prepare("SELECT status FROM runs WHERE id = ?1");
+          s.bind(1, id);
+          if (!s.step()) return RemoveResult::kNotFound;
+          status = s.text(0);
+        }
+        if (!force && !is_terminal_status(status)) return RemoveResult::kActive;
+        c.prepare("DELETE FROM runs WHERE id = ?1").bind(1, id).exec();  // traces, events: ON DELETE CASCADE
+        tx.commit();
+        return RemoveResult::kRemoved;
+      },
+      true);
+  if (result == RemoveResult::kRemoved) {
+    // Give the freed pages back to the file system and the WAL back to its limit; then the
+    // reserve (if it was used) comes back. Failures here lose nothing: the delete is committed.
+    std::lock_guard lock(writer_mutex_);
+    try {
+      writer_->exec_script("PRAGMA incremental_vacuum;");
+      writer_->exec_script("PRAGMA wal_checkpoint(TRUNCATE);");
+    } catch (const DbError&) {
+    }
+    ensure_reserve_locked();
   }
-  if (!is_terminal_status(status)) return RemoveResult::kActive;
-  c.prepare("DELETE FROM runs WHERE id = ?1").bind(1, id).exec();  // traces, events: ON DELETE CASCADE
-  tx.commit();
-  return RemoveResult::kRemoved;
+  return result;
 }
 
 std::optional<RunRow> RunStore::get_run(std::int64_t id) {
@@ -363,7 +589,7 @@ RunPage RunStore::list_runs(const RunFilter& f) {
       page.total = s.int64(0);
     }
     {
-      auto s = c->prepare("SELECT " + kRunColumns + " FROM runs" + where + " ORDER BY " + order +
+      auto s = c->prepare("SELECT " + kListColumns + " FROM runs" + where + " ORDER BY " + order +
                           " LIMIT ?6 OFFSET ?7");
       s.bind(1, f.controller).bind(2, f.status).bind(3, f.scenario).bind(4, f.q).bind(5, f.suite_id);
       s.bind(6, f.limit).bind(7, f.offset);
@@ -386,6 +612,55 @@ std::vector<EventRow> RunStore::events(std::int64_t run_id) {
   return out;
 }
 
+EventPage RunStore::events_after(std::int64_t run_id, std::int64_t after, std::int64_t limit) {
+  auto c = reader();
+  EventPage page;
+  c->prepare("BEGIN").exec();  // one snapshot for the counts and the page
+  try {
+    {
+      auto s = c->prepare("SELECT count(*), (SELECT events_dropped FROM runs WHERE id = ?1) FROM events WHERE run_id = ?1");
+      s.bind(1, run_id);
+      s.step();
+      page.total = s.int64(0);
+      page.dropped = s.opt_int64(1).value_or(0);
+    }
+    auto s = c->prepare(
+        "SELECT id, run_id, t, kind, payload, created_at FROM events WHERE run_id = ?1 AND id > ?2 ORDER BY id LIMIT ?3");
+    s.bind(1, run_id).bind(2, after).bind(3, limit);
+    while (s.step()) page.events.push_back({s.int64(0), s.int64(1), s.opt_real(2), s.text(3), s.text(4), s.text(5)});
+  } catch (...) {
+    c->prepare("ROLLBACK").exec();
+    throw;
+  }
+  c->prepare("COMMIT").exec();
+  return page;
+}
+
+EventPage RunStore::latest_events(std::int64_t run_id, std::int64_t limit) {
+  auto c = reader();
+  EventPage page;
+  c->prepare("BEGIN").exec();
+  try {
+    {
+      auto s = c->prepare("SELECT count(*), (SELECT events_dropped FROM runs WHERE id = ?1) FROM events WHERE run_id = ?1");
+      s.bind(1, run_id);
+      s.step();
+      page.total = s.int64(0);
+      page.dropped = s.opt_int64(1).value_or(0);
+    }
+    auto s = c->prepare(
+        "SELECT id, run_id, t, kind, payload, created_at FROM events WHERE run_id = ?1 ORDER BY id DESC LIMIT ?2");
+    s.bind(1, run_id).bind(2, limit);
+    while (s.step()) page.events.push_back({s.int64(0), s.int64(1), s.opt_real(2), s.text(3), s.text(4), s.text(5)});
+  } catch (...) {
+    c->prepare("ROLLBACK").exec();
+    throw;
+  }
+  c->prepare("COMMIT").exec();
+  std::reverse(page.events.begin(), page.events.end());
+  return page;
+}
+
 std::vector<ChannelInfo> RunStore::channels(std::int64_t run_id) {
   auto c = reader();
   auto s = c->prepare("SELECT channel, dt, samples FROM traces WHERE run_id = ?1 ORDER BY idx");
@@ -403,27 +678,54 @@ std::vector<ChannelData> RunStore::load_channels(std::int64_t run_id, const std:
   try {
     for (const auto& name : names) {
       std::int64_t rowid = 0, samples = 0;
+      std::string encoding;
+      std::optional<std::int64_t> checksum;
       {
-        auto s = c->prepare("SELECT id, samples, encoding FROM traces WHERE run_id = ?1 AND channel = ?2");
+        auto s = c->prepare("SELECT id, samples, encoding, checksum FROM traces WHERE run_id = ?1 AND channel = ?2");
         s.bind(1, run_id).bind(2, name);
         if (!s.step()) continue;
-        if (s.text(2) != "f64le") throw DbError(SQLITE_ERROR, "unknown trace encoding '" + s.text(2) + "'");
         rowid = s.int64(0);
         samples = s.int64(1);
+        encoding = s.text(2);
+        checksum = s.opt_int64(3);
       }
+      const auto corrupt = [&](const std::string& why) {
+        return CorruptTrace("trace of run " + std::to_string(run_id) + " channel " + name + " is corrupt (" + why +
+                            "); it is not served");
+      };
+      if (encoding != trace_codec::kLegacyEncoding && encoding != trace_codec::kEncoding)
+        throw corrupt("unknown encoding '" + encoding + "'");
+      if (encoding == trace_codec::kEncoding && !checksum) throw corrupt("no checksum");
       const std::int64_t b = std::clamp<std::int64_t>(begin, 0, samples);
       const std::int64_t e = std::clamp<std::int64_t>(end, b, samples);
       ChannelData ch{name, {}};
-      if (e > b) {
-        // Incremental blob I/O: read only the window's bytes, not the whole channel.
+      if (e > b || encoding == trace_codec::kEncoding) {
+        // Incremental blob I/O: read only the bytes (blocks) of the window, not the whole channel.
         sqlite3_blob* blob = nullptr;
         c->check(sqlite3_blob_open(c->handle(), "main", "traces", "data", rowid, 0, &blob), "open trace blob");
-        std::vector<std::byte> bytes(static_cast<std::size_t>(e - b) * sizeof(double));
-        const int rc = sqlite3_blob_read(blob, bytes.data(), static_cast<int>(bytes.size()),
-                                         static_cast<int>(b * static_cast<std::int64_t>(sizeof(double))));
-        sqlite3_blob_close(blob);
-        c->check(rc, "read trace blob");
-        from_le_bytes(bytes.data(), static_cast<std::size_t>(e - b), ch.samples);
+        struct Close {
+          sqlite3_blob* b;
+          ~Close() { sqlite3_blob_close(b); }
+        } closer{blob};
+        const std::size_t size = static_cast<std::size_t>(sqlite3_blob_bytes(blob));
+        const auto read = [&](std::size_t offset, std::span<std::byte> bytes) {
+          if (offset + bytes.size() > size) throw corrupt("a block lies beyond the blob");
+          c->check(sqlite3_blob_read(blob, bytes.data(), static_cast<int>(bytes.size()), static_cast<int>(offset)),
+                   "read trace blob");
+        };
+        if (encoding == trace_codec::kLegacyEncoding) {
+          if (size != static_cast<std::size_t>(samples) * sizeof(double)) throw corrupt("the blob has the wrong size");
+          std::vector<std::byte> bytes(static_cast<std::size_t>(e - b) * sizeof(double));
+          read(static_cast<std::size_t>(b) * sizeof(double), bytes);
+          from_le_bytes(bytes.data(), static_cast<std::size_t>(e - b), ch.samples);
+        } else {
+          try {
+            trace_codec::decode(read, size, static_cast<std::uint64_t>(*checksum), static_cast<std::size_t>(samples),
+                                static_cast<std::size_t>(b), static_cast<std::size_t>(e), ch.samples);
+          } catch (const trace_codec::Corrupt& x) {
+            throw corrupt(x.what());
+          }
+        }
       }
       out.push_back(std::move(ch));
     }
@@ -439,20 +741,20 @@ std::pair<std::int64_t, std::vector<std::int64_t>> RunStore::create_suite(const 
                                                                           const std::string& gains,
                                                                           const std::string& jobs_json,
                                                                           const std::vector<NewRun>& runs) {
-  std::lock_guard lock(writer_mutex_);
-  Connection& c = *writer_;
-  Transaction tx(c);
-  static const std::string sql =
-      std::string("INSERT INTO suites (kind, gains, created_at, jobs) VALUES (?1, ?2, ") + kNow + ", ?3)";
-  c.prepare(sql).bind(1, kind).bind(2, gains).bind(3, jobs_json).exec();
-  const std::int64_t suite = c.last_insert_rowid();
-  std::vector<std::int64_t> ids;
-  for (NewRun r : runs) {
-    r.suite_id = suite;
-    ids.push_back(insert_run(c, r));
-  }
-  tx.commit();
-  return {suite, ids};
+  return write([&](Connection& c) {
+    Transaction tx(c);
+    static const std::string sql =
+        std::string("INSERT INTO suites (kind, gains, created_at, jobs) VALUES (?1, ?2, ") + kNow + ", ?3)";
+    c.prepare(sql).bind(1, kind).bind(2, gains).bind(3, jobs_json).exec();
+    const std::int64_t suite = c.last_insert_rowid();
+    std::vector<std::int64_t> ids;
+    for (NewRun r : runs) {
+      r.suite_id = suite;
+      ids.push_back(insert_run(c, r));
+    }
+    tx.commit();
+    return std::pair<std::int64_t, std::vector<std::int64_t>>{suite, ids};
+  });
 }
 
 std::optional<SuiteRow> RunStore::get_suite(std::int64_t id) {
@@ -464,8 +766,9 @@ std::optional<SuiteRow> RunStore::get_suite(std::int64_t id) {
 }
 
 void RunStore::set_suite_result(std::int64_t id, const std::string& result_json) {
-  std::lock_guard lock(writer_mutex_);
-  writer_->prepare("UPDATE suites SET result = ?2 WHERE id = ?1").bind(1, id).bind(2, result_json).exec();
+  write([&](Connection& c) {
+    c.prepare("UPDATE suites SET result = ?2 WHERE id = ?1").bind(1, id).bind(2, result_json).exec();
+  });
 }
 
 }  // namespace pealab::db

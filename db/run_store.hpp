@@ -9,6 +9,7 @@
 // by the server's edge, stored and handed back as they are.
 #include <atomic>
 #include <cstdint>
+#include <stdexcept>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -19,6 +20,27 @@
 namespace pealab::db {
 
 class Connection;
+
+/// A write refused because the store is not writable (read-only file, database replaced or
+/// deleted while serving, disk full at start): the API answers 503 with `what()`.
+class Unavailable : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// A stored trace blob that does not match its checksum or does not decode (never served).
+class CorruptTrace : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// What /api/health reports about the store and its disk.
+struct StoreHealth {
+  std::string status = "ok";  ///< ok | read_only | degraded
+  std::string reason;         ///< why, when not ok
+  std::optional<std::uint64_t> free_bytes;  ///< on the database's file system
+  std::uint64_t db_bytes = 0, wal_bytes = 0, reserve_bytes = 0;
+};
 
 /// What `create_run` stores for a new, queued run.
 struct NewRun {
@@ -42,6 +64,7 @@ struct RunRow {
   double dt = 0.0;
   std::int64_t total_steps = 0, steps_done = 0;
   std::optional<std::int64_t> suite_id;
+  std::int64_t events_dropped = 0;  ///< events beyond the per-run cap, not stored
 };
 
 /// One stored event (a row of `events`).
@@ -92,6 +115,13 @@ struct RunFilter {
   std::int64_t offset = 0;
 };
 
+/// A page of a run's events, oldest first.
+struct EventPage {
+  std::int64_t total = 0;    ///< stored events of the run
+  std::int64_t dropped = 0;  ///< events not stored (beyond the cap)
+  std::vector<EventRow> events;
+};
+
 struct RunPage {
   std::int64_t total = 0;  ///< matching runs, ignoring limit/offset
   std::vector<RunRow> runs;
@@ -116,15 +146,39 @@ class RunStore {
   struct Options {
     int readers = 3;              ///< reader connections for concurrent GETs
     std::string version = "0.0.0";  ///< stored with each new run
+    /// Encoding of new trace blobs: trace_codec::kEncoding, or "f64le" (raw; benchmarks and
+    /// tests of older databases).
+    std::string trace_encoding = "zstd-delta2-shuffle-64k";
+    /// param and warning events stored per run; beyond, they are counted in events_dropped
+    /// (status and stop events are always stored).
+    std::int64_t max_events = 1000;
+    /// Bytes of `<db>.reserve`, a file given back when the disk is full so that deletes and
+    /// final states can still be written, then re-created (0: none).
+    std::uint64_t reserve_bytes = 8u << 20;
+    /// PRAGMA journal_size_limit: the WAL is truncated to this after a checkpoint.
+    std::int64_t journal_size_limit = 64 << 20;
+    /// PRAGMA wal_autocheckpoint (pages): the WAL is checkpointed when it grows past this.
+    int wal_autocheckpoint = 4000;
   };
 
-  /// Opens or creates the database and applies pending migrations (each in its own transaction).
-  /// Throws DbError (e.g. a database newer than this binary).
+  /// Opens or creates the database, checks it (PRAGMA quick_check: throws DbError when it is
+  /// damaged), applies pending migrations (each in its own transaction) and enables incremental
+  /// auto-vacuum (a one-time VACUUM on older databases). Throws DbError (e.g. a database newer
+  /// than this binary). A file that cannot be written (read-only file or file system, or a disk
+  /// too full to start) opens read-only: health() says why and writes throw Unavailable.
   explicit RunStore(const std::string& path, Options options);
   explicit RunStore(const std::string& path) : RunStore(path, Options{}) {}
   ~RunStore();
   RunStore(const RunStore&) = delete;
   RunStore& operator=(const RunStore&) = delete;
+
+  /// ok, read_only or degraded (the database file was deleted or replaced while open), with disk
+  /// figures. Checks the file's identity.
+  StoreHealth health();
+  /// True while writes are accepted.
+  bool writable();
+  /// What VACUUM/migration work the start did, for the log (empty when none).
+  const std::string& startup_note() const noexcept { return startup_note_; }
 
   /// PRAGMA user_version of the open database, and the version this binary migrates to.
   int schema_version();
@@ -143,19 +197,27 @@ class RunStore {
   bool finish_run(std::int64_t id, const std::string& status, const std::optional<std::string>& error);
   /// Ends a run with its metrics and traces, in one transaction. False if it had already ended.
   bool save_result(std::int64_t id, const RunResult& result);
-  /// Appends an event; returns its id.
-  std::int64_t append_event(std::int64_t run_id, std::optional<double> t, const std::string& kind,
-                            const std::string& payload_json);
-  /// Deletes a run with its traces and events; refused while queued or running.
-  RemoveResult remove_run(std::int64_t id);
+  /// Appends an event; returns its id, or nullopt when the run has max_events param/warning
+  /// events already (then it counts in the run's events_dropped).
+  std::optional<std::int64_t> append_event(std::int64_t run_id, std::optional<double> t, const std::string& kind,
+                                           const std::string& payload_json);
+  /// Deletes a run with its traces and events; refused while queued or running unless `force`
+  /// (a run no worker holds, whose final state could not be stored). Frees its pages
+  /// (incremental vacuum) and bounds the WAL. Uses the reserve when the disk is full.
+  RemoveResult remove_run(std::int64_t id, bool force = false);
 
   std::optional<RunRow> get_run(std::int64_t id);
   RunPage list_runs(const RunFilter& filter);
   std::vector<EventRow> events(std::int64_t run_id);
+  /// Events with id > after, oldest first, at most `limit`.
+  EventPage events_after(std::int64_t run_id, std::int64_t after, std::int64_t limit);
+  /// The latest `limit` events, oldest first.
+  EventPage latest_events(std::int64_t run_id, std::int64_t limit);
   /// Stored channels of a run, in recorded order (empty until the run ended with a result).
   std::vector<ChannelInfo> channels(std::int64_t run_id);
   /// Samples [begin, end) of the named channels (clamped to what is stored), read in one
-  /// snapshot. Unknown names are skipped. Reads only the bytes asked for.
+  /// snapshot. Unknown names are skipped. Reads only the blocks asked for; throws CorruptTrace
+  /// when a blob does not match its checksum.
   std::vector<ChannelData> load_channels(std::int64_t run_id, const std::vector<std::string>& names,
                                          std::int64_t begin = 0, std::int64_t end = INT64_MAX);
 
@@ -170,11 +232,29 @@ class RunStore {
  private:
   class Lease;
   Lease reader();
+  /// Runs `f` on the writer connection under the writer mutex, after checking the database file
+  /// is still ours (else Unavailable). With `use_reserve`, a full disk gives the reserve file
+  /// back and retries once.
+  template <class F>
+  auto write(F&& f, bool use_reserve = false);
+  /// Under writer_mutex_: the path still names the file we opened; else degrade.
+  void check_file_locked();
+  void degrade_locked(std::string status, std::string reason);
+  void ensure_reserve_locked();
+  static int schema_version_of(Connection& c);
+  void prepare_writer(int have);
+  void open_readers(int mode);
+  void open_read_only(const std::string& reason);
   std::int64_t insert_run(Connection& c, const NewRun& run);
   void insert_event(Connection& c, std::int64_t run_id, std::optional<double> t, const std::string& kind,
                     const std::string& payload_json);
 
   Options options_;
+  std::string path_, reserve_path_;
+  std::uint64_t dev_ = 0, ino_ = 0;  // identity of the database file when opened
+  std::string status_ = "ok", reason_;  // guarded by writer_mutex_
+  std::atomic<bool> writable_{true};
+  std::string startup_note_;
   std::mutex writer_mutex_;
   std::unique_ptr<Connection> writer_;
   struct Reader;

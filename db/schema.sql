@@ -1,4 +1,4 @@
--- The current pealab database schema, in one piece (PRAGMA user_version = 3).
+-- The current pealab database schema, in one piece (PRAGMA user_version = 4).
 -- Databases are built and upgraded only by db/migrations/NNNN_*.sql, applied in order at start;
 -- this file is the readable sum of them, and tests/db/migrations_test.cpp proves the two agree.
 
@@ -34,13 +34,16 @@ CREATE TABLE runs (
   error       TEXT,                           -- divergence / failure / interruption reason
   version     TEXT    NOT NULL,               -- pealab version that ran it
   suite_id    INTEGER REFERENCES suites (id) ON DELETE SET NULL,
-  finals      TEXT                            -- JSON {"name": number} computed at the end, or NULL
+  finals      TEXT,                           -- JSON {"name": number} computed at the end, or NULL
+  events_dropped INTEGER NOT NULL DEFAULT 0   -- events not stored (beyond the per-run cap)
 );
 CREATE INDEX runs_by_created ON runs (created_at);
 CREATE INDEX runs_by_status ON runs (status);
 CREATE INDEX runs_by_suite ON runs (suite_id);
 
--- One row per recorded channel; samples are raw little-endian IEEE-754 float64 ('f64le').
+-- One row per recorded channel. encoding 'zstd-delta2-shuffle-64k': blocks of 64 Ki samples,
+-- each compressed on its own, with XXH64 checksums (db/trace_codec.hpp); 'f64le' (older rows):
+-- raw little-endian IEEE-754 float64.
 CREATE TABLE traces (
   id       INTEGER PRIMARY KEY,
   run_id   INTEGER NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
@@ -50,6 +53,7 @@ CREATE TABLE traces (
   samples  INTEGER NOT NULL,
   encoding TEXT    NOT NULL DEFAULT 'f64le',
   data     BLOB    NOT NULL,
+  checksum INTEGER,                           -- XXH64 of the blob's block table; NULL for 'f64le'
   UNIQUE (run_id, idx),
   UNIQUE (run_id, channel)
 );

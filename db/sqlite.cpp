@@ -85,9 +85,28 @@ std::span<const std::byte> Statement::blob(int col) const noexcept {
   return {static_cast<const std::byte*>(p), static_cast<std::size_t>(n)};
 }
 
-Connection::Connection(const std::string& path, bool create) {
-  const int flags = SQLITE_OPEN_READWRITE | (create ? SQLITE_OPEN_CREATE : 0) | SQLITE_OPEN_NOMUTEX;
-  const int rc = sqlite3_open_v2(path.c_str(), &db_, flags, nullptr);
+Connection::Connection(const std::string& path, Mode mode) {
+  int flags = SQLITE_OPEN_NOMUTEX;
+  std::string name = path;
+  switch (mode) {
+    case Mode::kCreate: flags |= SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE; break;
+    case Mode::kReadWrite: flags |= SQLITE_OPEN_READWRITE; break;
+    case Mode::kReadOnly: flags |= SQLITE_OPEN_READONLY; break;
+    case Mode::kImmutable: {
+      flags |= SQLITE_OPEN_READONLY | SQLITE_OPEN_URI;
+      // file: URI; '?' and '#' in the path would start a query or fragment.
+      std::string escaped;
+      for (char ch : path) {
+        if (ch == '?') escaped += "%3f";
+        else if (ch == '#') escaped += "%23";
+        else if (ch == '%') escaped += "%25";
+        else escaped += ch;
+      }
+      name = "file:" + escaped + "?immutable=1";
+      break;
+    }
+  }
+  const int rc = sqlite3_open_v2(name.c_str(), &db_, flags, nullptr);
   if (rc != SQLITE_OK) {
     const std::string msg = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
     sqlite3_close(db_);

@@ -72,8 +72,14 @@ class Statement {
 /// One SQLite connection with its statement cache.
 class Connection {
  public:
+  /// How to open: read-write (creating the file if asked), read-only, or read-only and
+  /// immutable (a database on a read-only file system whose WAL index cannot be created).
+  enum class Mode { kReadWrite, kCreate, kReadOnly, kImmutable };
   /// Opens (creating if asked) the database file; sets busy timeout, foreign keys on.
-  Connection(const std::string& path, bool create);
+  Connection(const std::string& path, bool create) : Connection(path, create ? Mode::kCreate : Mode::kReadWrite) {}
+  Connection(const std::string& path, Mode mode);
+  /// True when SQLite opened the file read-only (asked for, or the file is not writable).
+  bool read_only() noexcept { return sqlite3_db_readonly(db_, "main") == 1; }
   Connection(const Connection&) = delete;
   Connection& operator=(const Connection&) = delete;
   ~Connection();

@@ -9,6 +9,8 @@ PACKAGES=(
   libboost-dev             # 1.74: Boost.Beast + Asio (header-only); do not mix with libboost1.81-dev
   nlohmann-json3-dev       # 3.11: JSON at the server's edge
   libsqlite3-dev sqlite3   # 3.40: RunStore
+  libzstd-dev              # 1.5: lossless compression of stored trace blobs (db/trace_codec)
+  libxxhash-dev            # 0.8: XXH64 checksums of stored trace blobs, verified on read
   libcli11-dev             # CLI parsing for build/pealab
   libspdlog-dev            # structured request logs
   libmatio-dev             # MATLAB .mat trace export

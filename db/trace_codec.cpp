@@ -1,0 +1,192 @@
+#include "db/trace_codec.hpp"
+
+#include <xxhash.h>
+#include <zstd.h>
+
+#include <algorithm>
+#include <bit>
+#include <cstring>
+
+namespace pealab::db::trace_codec {
+
+namespace {
+
+constexpr std::size_t kEntryBytes = 12;  // u32 size + u64 xxh64
+
+void put_u32(std::byte* p, std::uint32_t v) {
+  for (int i = 0; i < 4; ++i) p[i] = std::byte((v >> (8 * i)) & 0xff);
+}
+void put_u64(std::byte* p, std::uint64_t v) {
+  for (int i = 0; i < 8; ++i) p[i] = std::byte((v >> (8 * i)) & 0xff);
+}
+std::uint32_t get_u32(const std::byte* p) {
+  std::uint32_t v = 0;
+  for (int i = 0; i < 4; ++i) v |= std::uint32_t(std::to_integer<unsigned>(p[i])) << (8 * i);
+  return v;
+}
+std::uint64_t get_u64(const std::byte* p) {
+  std::uint64_t v = 0;
+  for (int i = 0; i < 8; ++i) v |= std::uint64_t(std::to_integer<unsigned>(p[i])) << (8 * i);
+  return v;
+}
+
+// Order-preserving map of IEEE-754 bits to unsigned integers (and back): negative values have
+// every bit flipped, positive ones the sign bit set, so integer order = numeric order and
+// consecutive floats are consecutive integers (also across zero, up to the two zeros).
+std::uint64_t to_ordered(double v) {
+  const auto u = std::bit_cast<std::uint64_t>(v);
+  return (u >> 63) ? ~u : (u | (std::uint64_t(1) << 63));
+}
+double from_ordered(std::uint64_t o) {
+  const std::uint64_t u = (o >> 63) ? (o & ~(std::uint64_t(1) << 63)) : ~o;
+  return std::bit_cast<double>(u);
+}
+std::uint64_t zigzag(std::uint64_t d) { return (d << 1) ^ (std::uint64_t(0) - (d >> 63)); }
+std::uint64_t unzigzag(std::uint64_t z) { return (z >> 1) ^ (std::uint64_t(0) - (z & 1)); }
+
+// Residuals of one block (wrapping integer arithmetic: exact both ways).
+void forward(std::span<const double> v, Transform tr, std::vector<std::uint64_t>& r) {
+  r.resize(v.size());
+  std::uint64_t p1 = 0, p2 = 0;  // previous two ordered values (0 before the block)
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const std::uint64_t o = to_ordered(v[i]);
+    switch (tr) {
+      case Transform::kNone: r[i] = std::bit_cast<std::uint64_t>(v[i]); break;
+      case Transform::kXorPrev: r[i] = o ^ p1; break;
+      case Transform::kDelta1: r[i] = zigzag(o - p1); break;
+      case Transform::kDelta2: r[i] = zigzag(o - (2 * p1 - p2)); break;  // o - p1 - (p1 - p2)
+    }
+    p2 = p1;
+    p1 = o;
+  }
+}
+
+void inverse(std::span<const std::uint64_t> r, Transform tr, double* out) {
+  std::uint64_t p1 = 0, p2 = 0;
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    std::uint64_t o = 0;
+    switch (tr) {
+      case Transform::kNone: out[i] = std::bit_cast<double>(r[i]); continue;
+      case Transform::kXorPrev: o = r[i] ^ p1; break;
+      case Transform::kDelta1: o = unzigzag(r[i]) + p1; break;
+      case Transform::kDelta2: o = unzigzag(r[i]) + (2 * p1 - p2); break;
+    }
+    out[i] = from_ordered(o);
+    p2 = p1;
+    p1 = o;
+  }
+}
+
+// Byte plane b of residual i goes to b * n + i (little-endian byte order on every host).
+void shuffle(std::span<const std::uint64_t> r, std::vector<std::byte>& out) {
+  const std::size_t n = r.size();
+  out.resize(n * 8);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint64_t x = r[i];
+    for (std::size_t b = 0; b < 8; ++b) out[b * n + i] = std::byte((x >> (8 * b)) & 0xff);
+  }
+}
+void unshuffle(std::span<const std::byte> in, std::vector<std::uint64_t>& r) {
+  const std::size_t n = in.size() / 8;
+  r.assign(n, 0);
+  for (std::size_t b = 0; b < 8; ++b) {
+    const std::byte* plane = in.data() + b * n;
+    const unsigned shift = static_cast<unsigned>(8 * b);
+    for (std::size_t i = 0; i < n; ++i) r[i] |= std::uint64_t(std::to_integer<unsigned>(plane[i])) << shift;
+  }
+}
+
+}  // namespace
+
+std::uint64_t xxh64(std::span<const std::byte> bytes) { return XXH64(bytes.data(), bytes.size(), 0); }
+
+Encoded encode(std::span<const double> samples, Transform transform, int level) {
+  const std::size_t n = samples.size();
+  const std::size_t blocks = (n + kBlockSamples - 1) / kBlockSamples;
+  const std::size_t header = 4 + kEntryBytes * blocks;
+  Encoded e;
+  e.blob.resize(header);
+  put_u32(e.blob.data(), static_cast<std::uint32_t>(blocks));
+  std::vector<std::uint64_t> residuals;
+  std::vector<std::byte> shuffled;
+  ZSTD_CCtx* cctx = ZSTD_createCCtx();
+  if (!cctx) throw std::bad_alloc();
+  try {
+    for (std::size_t k = 0; k < blocks; ++k) {
+      const std::size_t b = k * kBlockSamples, m = std::min(kBlockSamples, n - b);
+      forward(samples.subspan(b, m), transform, residuals);
+      shuffle(residuals, shuffled);
+      const std::size_t at = e.blob.size();
+      e.blob.resize(at + ZSTD_compressBound(shuffled.size()));
+      const std::size_t size =
+          ZSTD_compressCCtx(cctx, e.blob.data() + at, e.blob.size() - at, shuffled.data(), shuffled.size(), level);
+      if (ZSTD_isError(size)) throw std::runtime_error(std::string("zstd: ") + ZSTD_getErrorName(size));
+      e.blob.resize(at + size);
+      std::byte* entry = e.blob.data() + 4 + kEntryBytes * k;
+      put_u32(entry, static_cast<std::uint32_t>(size));
+      put_u64(entry + 4, xxh64({e.blob.data() + at, size}));
+    }
+  } catch (...) {
+    ZSTD_freeCCtx(cctx);
+    throw;
+  }
+  ZSTD_freeCCtx(cctx);
+  e.checksum = xxh64({e.blob.data(), header});
+  return e;
+}
+
+void decode(const ReadBytes& read, std::size_t blob_size, std::uint64_t checksum, std::size_t samples,
+            std::size_t begin, std::size_t end, std::vector<double>& out, Transform transform) {
+  end = std::min(end, samples);
+  begin = std::min(begin, end);
+  out.resize(end - begin);
+  const std::size_t blocks = (samples + kBlockSamples - 1) / kBlockSamples;
+  const std::size_t header_size = 4 + kEntryBytes * blocks;
+  if (blob_size < header_size) throw Corrupt("the blob is shorter than its block table");
+  std::vector<std::byte> header(header_size);
+  read(0, header);
+  if (xxh64(header) != checksum) throw Corrupt("the block table does not match its checksum");
+  if (get_u32(header.data()) != blocks) throw Corrupt("the block count does not match the sample count");
+  if (begin == end) return;
+  // Offsets of every block (the table is small: 12 bytes per 64 Ki samples).
+  std::vector<std::size_t> offset(blocks + 1);
+  offset[0] = header_size;
+  for (std::size_t k = 0; k < blocks; ++k) offset[k + 1] = offset[k] + get_u32(header.data() + 4 + kEntryBytes * k);
+  if (offset[blocks] != blob_size) throw Corrupt("the block sizes do not add up to the blob size");
+
+  std::vector<std::byte> packed, shuffled;
+  std::vector<std::uint64_t> residuals;
+  std::vector<double> values;
+  ZSTD_DCtx* dctx = ZSTD_createDCtx();
+  if (!dctx) throw std::bad_alloc();
+  try {
+    for (std::size_t k = begin / kBlockSamples; k * kBlockSamples < end; ++k) {
+      const std::size_t b = k * kBlockSamples, m = std::min(kBlockSamples, samples - b);
+      packed.resize(offset[k + 1] - offset[k]);
+      read(offset[k], packed);
+      if (xxh64(packed) != get_u64(header.data() + 4 + kEntryBytes * k + 4))
+        throw Corrupt("block " + std::to_string(k) + " does not match its checksum");
+      shuffled.resize(m * 8);
+      const std::size_t got = ZSTD_decompressDCtx(dctx, shuffled.data(), shuffled.size(), packed.data(), packed.size());
+      if (ZSTD_isError(got) || got != shuffled.size())
+        throw Corrupt("block " + std::to_string(k) + " does not decompress to its " + std::to_string(m) + " samples");
+      unshuffle(shuffled, residuals);
+      // The whole block decodes (the prediction runs from its start); copy the window's part.
+      const std::size_t lo = std::max(begin, b), hi = std::min(end, b + m);
+      if (lo == b && hi == b + m) {
+        inverse(residuals, transform, out.data() + (b - begin));
+      } else {
+        values.resize(m);
+        inverse(residuals, transform, values.data());
+        std::copy(values.begin() + static_cast<std::ptrdiff_t>(lo - b), values.begin() + static_cast<std::ptrdiff_t>(hi - b),
+                  out.begin() + static_cast<std::ptrdiff_t>(lo - begin));
+      }
+    }
+  } catch (...) {
+    ZSTD_freeDCtx(dctx);
+    throw;
+  }
+  ZSTD_freeDCtx(dctx);
+}
+
+}  // namespace pealab::db::trace_codec
