@@ -27,6 +27,7 @@ target_sources(pealab_server PRIVATE
   api/api.cpp
   api/runs_routes.cpp
   api/suites_routes.cpp
+  api/limits.cpp
   api/static_files.cpp
   api/trace_table.cpp
   realtime/realtime_loop.cpp

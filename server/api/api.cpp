@@ -52,8 +52,15 @@ http::Handler sync(F f) {
       if (e.status() == 503) res.headers.emplace_back("Retry-After", "1");
     } catch (const json::ConfigError& e) {
       res = Response::error(400, e.what(), e.field());
+    } catch (const db::Unavailable& e) {  // read-only, degraded: say why, not a 500
+      res = Response::error(503, e.what());
+    } catch (const db::CorruptTrace& e) {  // never served silently
+      res = Response::error(500, e.what());
     } catch (const db::DbError& e) {
-      res = Response::error(500, std::string("database error: ") + e.what());
+      if ((e.code() & 0xff) == SQLITE_FULL)  // nothing was stored; deletes still work (the reserve)
+        res = Response::error(507, std::string("the disk is full, nothing was stored (delete runs to make room): ") + e.what());
+      else
+        res = Response::error(500, std::string("database error: ") + e.what());
     } catch (const std::exception& e) {
       res = Response::error(500, std::string("internal error: ") + e.what());
     }
@@ -150,6 +157,9 @@ Api::Api(db::RunStore& store, runs::RunManager& runs, ApiOptions options)
     }
     patch_params(id, q, std::move(respond));
   });
+  r.add("GET", "/api/runs/{id}/events",
+        sync([this, id_of](const Request& q, const http::PathParams& p) { return events(id_of(p), q); }));
+  r.add("GET", "/api/limits", sync([this](const Request&, const http::PathParams&) { return limits(); }));
   r.add("GET", "/api/runs/{id}/trace",
         sync([this, id_of](const Request& q, const http::PathParams& p) { return trace(id_of(p), q); }));
   r.add("GET", "/api/runs/{id}/stream", sync([](const Request&, const http::PathParams&) -> Response {
@@ -281,7 +291,15 @@ void Api::handle(const Request& req, http::Respond respond) const {
 
 Response Api::health() const {
   const auto c = runs_.counts();
-  return Response::json(200, {{"ok", true}, {"queued", c.queued}, {"running", c.running}});
+  const db::StoreHealth h = store_.health();
+  Json storage = {{"status", h.status}, {"db_bytes", h.db_bytes}, {"wal_bytes", h.wal_bytes},
+                  {"reserve_bytes", h.reserve_bytes},
+                  {"free_bytes", h.free_bytes ? Json(*h.free_bytes) : Json(nullptr)}};
+  Json out = {{"ok", h.status == "ok"}, {"status", h.status == "ok" ? "ok" : "degraded"}, {"queued", c.queued},
+              {"running", c.running}, {"storage", std::move(storage)}};
+  // Loud: a store that cannot write says so (the answer stays 200: the server itself is up).
+  if (h.status != "ok") out["reason"] = h.reason;
+  return Response::json(200, out);
 }
 
 Response Api::version() const {

@@ -51,6 +51,12 @@ struct ApiOptions {
   /// `max_large_responses` are built at once, others get 503 with Retry-After.
   double large_response_values = 1e6;
   int max_large_responses = 2;
+  /// Wall time of one realtime run (s): (settle + duration) beyond is a 400 naming `duration`.
+  double max_realtime_s = 3600;
+  /// Events a run detail carries (the latest; older ones via /api/runs/{id}/events).
+  std::int64_t detail_events = 100;
+  /// param/warning events stored per run (RunStore::Options::max_events), for /api/limits.
+  std::int64_t max_events = 1000;
 };
 
 class Api {
@@ -103,6 +109,8 @@ class Api {
   http::Response stop_run(std::int64_t id) const;
   void patch_params(std::int64_t id, const http::Request& req, http::Respond respond) const;
   http::Response trace(std::int64_t id, const http::Request& req) const;
+  http::Response events(std::int64_t id, const http::Request& req) const;
+  http::Response limits() const;
   http::Response compare(const http::Request& req) const;
   http::Response create_suite(const http::Request& req) const;
   http::Response get_suite(std::int64_t id) const;
@@ -142,6 +150,10 @@ class Api {
 /// The host name of a Host header or an origin's authority ("Example:80" -> "example",
 /// "[::1]:8080" -> "[::1]"), lower case, without a trailing dot; empty when malformed.
 std::string host_name(std::string_view authority);
+
+/// Writer side of the suites: when `run_id` was the last run of its suite to finish and every
+/// run has a result, evaluates the suite and caches it (RunManager::set_on_stored).
+void cache_suite_if_complete(db::RunStore& store, std::int64_t run_id);
 
 /// Parses a run id path segment (digits only); throws ApiError 404 otherwise.
 std::int64_t parse_id(const std::string& segment, const char* what = "run");

@@ -134,6 +134,14 @@ std::string trace_json(std::optional<std::int64_t> id, const TraceTable& t) {
   return out;
 }
 
+Json events_json(const db::EventPage& page) {
+  Json ev = Json::array();
+  for (const auto& e : page.events)
+    ev.push_back({{"id", e.id}, {"t", e.t ? Json(*e.t) : Json(nullptr)}, {"kind", e.kind},
+                  {"payload", parse_stored(e.payload_json)}, {"created_at", e.created_at}});
+  return ev;
+}
+
 }  // namespace
 
 // ---- views ------------------------------------------------------------------------------------
@@ -194,11 +202,11 @@ Json Api::detail(const db::RunRow& row, bool with_events) const {
   j["samples"] = samples;
   j["finals"] = parse_stored(row.finals_json);
   if (with_events) {
-    Json ev = Json::array();
-    for (const auto& e : store_.events(row.id))
-      ev.push_back({{"t", e.t ? Json(*e.t) : Json(nullptr)}, {"kind", e.kind}, {"payload", parse_stored(e.payload_json)},
-                    {"created_at", e.created_at}});
-    j["events"] = std::move(ev);
+    // The latest events only (a run may have a thousand): older ones via /api/runs/{id}/events.
+    const auto page = store_.latest_events(row.id, options_.detail_events);
+    j["events"] = events_json(page);
+    j["events_total"] = page.total;
+    j["events_dropped"] = page.dropped;
   }
   return j;
 }
@@ -299,6 +307,14 @@ Response Api::create_run(const Request& req) const {
   if (!body.is_object()) throw ApiError(400, "expected an experiment object, got " + std::string(body.type_name()));
   const runs::Pace pace = take_pace(body);
   const ExperimentConfig cfg = json::parse_experiment(body, options_.limits);
+  if (pace == runs::Pace::kRealtime && cfg.settle + cfg.duration > options_.max_realtime_s) {
+    std::string a, b;
+    append_json_number(a, cfg.settle + cfg.duration);
+    append_json_number(b, options_.max_realtime_s);
+    throw ApiError(400, "a realtime run of settle + duration = " + a + " s would hold a worker for longer than the " + b +
+                            " s allowed (pealab serve --max-realtime-s); shorten it or run it fast",
+                   "duration");
+  }
   std::int64_t id = 0;
   try {
     id = runs_.submit(cfg, pace);
@@ -346,7 +362,10 @@ Response Api::get_run(std::int64_t id) const {
 }
 
 Response Api::delete_run(std::int64_t id) const {
-  switch (store_.remove_run(id)) {
+  // A queued/running row that no worker holds (its final state could not be stored, e.g. on a
+  // full disk) is deleted too; a live one must be stopped first.
+  const bool stale = !runs_.find(id);
+  switch (store_.remove_run(id, stale)) {
     case db::RemoveResult::kRemoved: {
       Response r;
       r.status = 204;
@@ -379,6 +398,17 @@ void Api::patch_params(std::int64_t id, const Request& req, http::Respond respon
     return respond(Response::error(400, e.what(), e.field()));
   }
   runs_.set_params(id, body, [respond](runs::ParamResult r) { respond(Response::json(r.status, r.body)); });
+}
+
+Response Api::events(std::int64_t id, const Request& req) const {
+  if (!store_.get_run(id)) throw ApiError(404, "no run " + std::to_string(id));
+  const std::int64_t after = query_int(req, "after", 0, INT64_MAX).value_or(0);
+  const std::int64_t limit = query_int(req, "limit", 1, 1000).value_or(100);
+  const auto page = store_.events_after(id, after, limit);
+  Json out = {{"id", id}, {"total", page.total}, {"dropped", page.dropped}, {"events", events_json(page)}};
+  // The next page starts after the last event of this one; null when this one is the last.
+  out["next_after"] = static_cast<std::int64_t>(page.events.size()) == limit ? Json(page.events.back().id) : Json(nullptr);
+  return Response::json(200, out);
 }
 
 Response Api::trace(std::int64_t id, const Request& req) const {

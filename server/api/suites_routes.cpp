@@ -100,63 +100,104 @@ Response Api::create_suite(const Request& req) const {
   return r;
 }
 
+namespace {
+
+// Where a suite stands, from its stored runs (in job order when none was deleted).
+struct SuiteState {
+  std::vector<db::RunRow> rows;
+  std::size_t done = 0;       // runs in a final state
+  std::size_t deleted = 0;    // jobs whose run is gone
+  Json missing = Json::array();  // runs that ended without a result: {run_id, status, error}
+  std::string status;         // running | incomplete | completed
+};
+
+SuiteState suite_state(db::RunStore& store, std::int64_t id, std::size_t jobs) {
+  SuiteState st;
+  db::RunFilter f;
+  f.suite_id = id;
+  f.sort = "created_at";  // id order = job order (the runs were created in one transaction)
+  f.limit = 100000;
+  st.rows = store.list_runs(f).runs;
+  std::sort(st.rows.begin(), st.rows.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
+  st.deleted = jobs > st.rows.size() ? jobs - st.rows.size() : 0;
+  bool active = false;
+  for (const auto& r : st.rows) {
+    if (!db::is_terminal_status(r.status)) {
+      active = true;
+      continue;
+    }
+    ++st.done;
+    // A result is a run that got to its end: completed, or diverged (a measured outcome the Table
+    // reports). Stopped, failed and interrupted runs measured nothing.
+    if (r.status != "completed" && r.status != "diverged")
+      st.missing.push_back({{"run_id", r.id}, {"status", r.status}, {"error", r.error ? Json(*r.error) : Json(nullptr)}});
+  }
+  st.status = active ? "running" : (st.deleted || !st.missing.empty() ? "incomplete" : "completed");
+  return st;
+}
+
+// The Table 2 analogue and the claims of a completed suite (rows[i] is job i).
+Json evaluate(const Json& descriptors, const std::vector<db::RunRow>& rows) {
+  std::vector<SuiteJob> jobs;
+  std::vector<SuiteJobResult> results;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const Json& d = descriptors[i];
+    SuiteJob job;
+    job.controller = d.value("controller", "");
+    job.scenario = d.value("scenario", "");
+    job.gains = parse_gains(d.value("gains", "paper")).value_or(Gains::kPaper);
+    job.variant = d.value("variant", std::string(kNominal));
+    jobs.push_back(std::move(job));
+    results.push_back(stored_result(rows[i]));
+  }
+  Json report = json::to_json(evaluate_paper_suite(jobs, results));
+  for (std::size_t i = 0; i < rows.size() && i < report["rows"].size(); ++i) report["rows"][i]["run_id"] = rows[i].id;
+  return report;
+}
+
+}  // namespace
+
+void cache_suite_if_complete(db::RunStore& store, std::int64_t run_id) {
+  const auto run = store.get_run(run_id);
+  if (!run || !run->suite_id) return;
+  const auto suite = store.get_suite(*run->suite_id);
+  if (!suite || suite->result_json) return;
+  const Json descriptors = Json::parse(suite->jobs_json, nullptr, false);
+  if (!descriptors.is_array()) return;
+  const SuiteState st = suite_state(store, suite->id, descriptors.size());
+  if (st.status != "completed") return;
+  store.set_suite_result(suite->id, evaluate(descriptors, st.rows).dump());
+}
+
 Response Api::get_suite(std::int64_t id) const {
   const auto suite = store_.get_suite(id);
   if (!suite) throw ApiError(404, "no suite " + std::to_string(id));
   const Json descriptors = Json::parse(suite->jobs_json, nullptr, false);
   if (!descriptors.is_array()) throw ApiError(500, "suite " + std::to_string(id) + " has a damaged job list");
 
-  db::RunFilter f;
-  f.suite_id = id;
-  f.sort = "created_at";  // id order = job order (the runs were created in one transaction)
-  f.limit = 100000;
-  std::vector<db::RunRow> rows = store_.list_runs(f).runs;
-  std::sort(rows.begin(), rows.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
-  std::size_t done = 0;
+  const SuiteState st = suite_state(store_, id, descriptors.size());
   Json run_ids = Json::array();
-  for (const auto& r : rows) {
-    run_ids.push_back(r.id);
-    done += db::is_terminal_status(r.status);
-  }
+  for (const auto& r : st.rows) run_ids.push_back(r.id);
   Json out = {{"id", id}, {"kind", suite->kind}, {"gains", suite->gains}, {"created_at", suite->created_at},
-              {"done", done}, {"total", descriptors.size()}, {"run_ids", run_ids}};
-  if (rows.size() != descriptors.size()) {
-    // Runs of the suite were deleted: what remains cannot make the Table.
-    out["status"] = "incomplete";
-    out["error"] = std::to_string(descriptors.size() - rows.size()) + " of the suite's runs were deleted";
-    out["rows"] = Json::array();
-    out["claims"] = Json::array();
+              {"done", st.done}, {"total", descriptors.size()}, {"run_ids", run_ids}, {"status", st.status},
+              {"claims_evaluated", false}, {"rows", Json::array()}, {"claims", Json::array()}};
+  if (st.status == "incomplete") {
+    // Not every job has a result: the Table and the claims would rest on part of the suite.
+    out["missing"] = st.missing;
+    out["deleted"] = st.deleted;
+    std::string why;
+    if (!st.missing.empty()) why = std::to_string(st.missing.size()) + " runs ended without a result";
+    if (st.deleted) why += std::string(why.empty() ? "" : ", ") + std::to_string(st.deleted) + " runs were deleted";
+    out["error"] = why + ": the claims are not evaluated (start a new suite)";
     return Response::json(200, out);
   }
-  if (done < rows.size()) {
-    out["status"] = "running";
-    out["rows"] = Json::array();
-    out["claims"] = Json::array();
-    return Response::json(200, out);
-  }
-  out["status"] = "completed";
+  if (st.status != "completed") return Response::json(200, out);
+  // Cached by the writer when the last run was stored; a GET never writes (an older database's
+  // suite without a cache is evaluated here, each time, and not stored).
   Json report;
-  if (suite->result_json) {
-    report = Json::parse(*suite->result_json, nullptr, false);
-  }
-  if (!report.is_object()) {
-    std::vector<SuiteJob> jobs;
-    std::vector<SuiteJobResult> results;
-    for (std::size_t i = 0; i < rows.size(); ++i) {
-      const Json& d = descriptors[i];
-      SuiteJob job;
-      job.controller = d.value("controller", "");
-      job.scenario = d.value("scenario", "");
-      job.gains = parse_gains(d.value("gains", "paper")).value_or(Gains::kPaper);
-      job.variant = d.value("variant", std::string(kNominal));
-      jobs.push_back(std::move(job));
-      results.push_back(stored_result(rows[i]));
-    }
-    report = json::to_json(evaluate_paper_suite(jobs, results));
-    // Per row: the run it came from.
-    for (std::size_t i = 0; i < rows.size() && i < report["rows"].size(); ++i) report["rows"][i]["run_id"] = rows[i].id;
-    store_.set_suite_result(id, report.dump());
-  }
+  if (suite->result_json) report = Json::parse(*suite->result_json, nullptr, false);
+  if (!report.is_object()) report = evaluate(descriptors, st.rows);
+  out["claims_evaluated"] = true;
   out["rows"] = report.value("rows", Json::array());
   out["claims"] = report.value("claims", Json::array());
   return Response::json(200, out);

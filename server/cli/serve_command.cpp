@@ -40,6 +40,9 @@ struct ServeOptions {
   std::size_t max_connections = 256;
   double max_values = 40e6;
   double max_response_values = 10e6;
+  double max_work = 2e8;
+  double max_realtime_s = 3600;
+  std::int64_t max_events = 1000;
   std::string log_level = "info";
 };
 
@@ -91,6 +94,25 @@ bool lock_database(const std::string& db, std::string& error) {
   return true;  // fd stays open on purpose: the lock lives as long as the process
 }
 
+// The same lock on the database file itself: a deleted or recreated lock file must not let a
+// second server in. (flock locks are apart from SQLite's POSIX record locks on Linux; the fd
+// stays open for the life of the process, so closing it never drops SQLite's locks.)
+bool lock_database_file(const std::string& db, std::string& error) {
+  int fd = ::open(db.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) fd = ::open(db.c_str(), O_RDONLY | O_CLOEXEC);  // a read-only file: still lockable
+  if (fd < 0) {
+    error = "cannot open the database '" + db + "': " + std::strerror(errno);
+    return false;
+  }
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    error = errno == EWOULDBLOCK ? "database " + db + " is in use by another pealab serve (it holds a lock on the file)"
+                                 : "cannot lock '" + db + "': " + std::strerror(errno);
+    ::close(fd);
+    return false;
+  }
+  return true;
+}
+
 int serve(const ServeOptions& o) {
   // Signals are taken by sigwait() in this thread: block them before any thread starts.
   sigset_t signals;
@@ -140,14 +162,22 @@ int serve(const ServeOptions& o) {
   try {
     if (const auto dir = std::filesystem::path(o.db).parent_path(); !dir.empty())
       std::filesystem::create_directories(dir);
-    if (std::string error; !lock_database(o.db, error)) {
+    if (std::string error; !lock_database(o.db, error) || !lock_database_file(o.db, error)) {
       std::cerr << "pealab serve: " << error << "\n";
       return kExitBadInput;
     }
     db::RunStore::Options so;
     so.readers = std::max(2, o.threads);
     so.version = PEALAB_VERSION;
+    so.max_events = o.max_events;
     db::RunStore store(o.db, so);
+    if (!store.startup_note().empty()) log->info("db {}", store.startup_note());
+    if (const auto h = store.health(); h.status != "ok") {
+      // Loud at start: the server serves what is stored, and every write answers 503 with this.
+      log->error("db status={} reason=\"{}\" (writes answer 503)", h.status, h.reason);
+      std::cerr << "pealab serve: WARNING: the database is " << h.status << ": " << h.reason
+                << "; serving it read-only (writes answer 503)" << std::endl;
+    }
     runs::RunManager::Options mo;
     mo.workers = std::max(1, o.workers);
     mo.max_queue = o.max_queue;
@@ -165,7 +195,11 @@ int serve(const ServeOptions& o) {
     ao.web_root = o.web_root;
     ao.limits.max_values = o.max_values;
     ao.max_response_values = o.max_response_values;
+    ao.limits.max_work = o.max_work;
+    ao.max_realtime_s = o.max_realtime_s;
+    ao.max_events = o.max_events;
     api::Api api(store, manager, ao);
+    manager.set_on_stored([&store](std::int64_t id) { api::cache_suite_if_complete(store, id); });
 
     http::SessionLimits limits;
     limits.max_body = o.max_body;
@@ -226,6 +260,18 @@ void add_serve_command(CLI::App& app) {
                   "or use max_points); answers reading over 1e6 values are built at most 2 at a time (503 beyond)")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-work", o->max_work,
+                  "largest samples x RK4 substeps of one run (CPU time; 400 naming duration or dt beyond)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-realtime-s", o->max_realtime_s,
+                  "longest settle + duration of one realtime run in seconds (400 naming duration beyond)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-events", o->max_events,
+                  "param and warning events stored per run (more are counted as dropped)")
+      ->capture_default_str()
+      ->check(CLI::Range(std::int64_t{1}, std::int64_t{1} << 40));
   cmd->add_option("--log-level", o->log_level, "trace, debug, info, warn, error or off")->capture_default_str();
   cmd->callback([o] {
     const int rc = serve(*o);

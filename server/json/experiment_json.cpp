@@ -293,6 +293,14 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
     throw ConfigError("duration", "(settle + duration)/dt = " + num(samples) + " samples x " +
                                       num(values / samples) + " channels exceeds the limit of " +
                                       num(limits.max_values) + " values; shorten the run or raise dt");
+  // Bound the CPU time a run may ask for: samples x RK4 substeps per sample.
+  const int substeps = PeaStage::substeps(c.backend.plant, c.dt);
+  if (samples * substeps > limits.max_work)
+    throw ConfigError(substeps > 1 ? "dt" : "duration",
+                      "(settle + duration)/dt = " + num(samples) + " samples x " + num(substeps) +
+                          " RK4 substeps per sample (backend.plant at dt = " + num(c.dt) + " s) = " +
+                          num(samples * substeps) + " substeps exceeds the limit of " + num(limits.max_work) +
+                          "; shorten the run, or choose dt and backend.plant needing fewer substeps");
   return c;
 }
 

@@ -174,7 +174,9 @@ void RunManager::record_event(LiveRun& run, std::optional<double> t, const std::
   const std::string text = payload.dump();
   {
     std::lock_guard lock(run.mutex_);
-    run.events_.push_back({t, kind, std::move(payload)});
+    // The live list is capped like the stored one (the store counts what it drops).
+    if (kind == "status" || kind == "stop" || run.events_.size() < options_.max_live_events)
+      run.events_.push_back({t, kind, std::move(payload)});
   }
   boost::asio::post(db_writer_, [this, id = run.id(), t, kind, text] {
     try {
@@ -184,10 +186,30 @@ void RunManager::record_event(LiveRun& run, std::optional<double> t, const std::
   });
 }
 
+void RunManager::set_on_stored(std::function<void(std::int64_t)> hook) {
+  std::lock_guard lock(mutex_);
+  on_stored_ = std::move(hook);
+}
+
+void RunManager::notify_stored(std::int64_t id) {
+  std::function<void(std::int64_t)> hook;
+  {
+    std::lock_guard lock(mutex_);
+    hook = on_stored_;
+  }
+  if (!hook) return;
+  try {
+    hook(id);
+  } catch (const std::exception&) {  // a failed suite evaluation is retried by no one, and costs no run
+  }
+}
+
 void RunManager::finish_without_result(LiveRun& run, const std::string& status, const std::optional<std::string>& error) {
   try {
-    store_.finish_run(run.id(), status, error);
+    store_.finish_run(run.id(), status, error);  // may use the store's reserve on a full disk
   } catch (const std::exception&) {
+    // Not stored (database unavailable): the row stays queued/running with no worker; a stop or
+    // delete of it still works (RunManager::stop, DELETE with force).
   }
   std::vector<PendingChange> pending;
   {
@@ -206,8 +228,13 @@ RunManager::StopOutcome RunManager::stop(std::int64_t id, const std::string& rea
     std::lock_guard lock(mutex_);
     auto it = active_.find(id);
     if (it == active_.end()) {
-      // Not in memory: either unknown or already ended.
-      return store_.get_run(id) ? StopOutcome::kAlreadyEnded : StopOutcome::kNotFound;
+      // Not in memory: unknown, ended, or a run whose final state could not be stored (e.g. the
+      // disk was full when it started): that one is ended now.
+      const auto row = store_.get_run(id);
+      if (!row) return StopOutcome::kNotFound;
+      if (db::is_terminal_status(row->status)) return StopOutcome::kAlreadyEnded;
+      store_.finish_run(id, "stopped", "stopped by request; no worker held the run (its final state had not been stored)");
+      return StopOutcome::kStopped;
     }
     auto q = std::find(queue_.begin(), queue_.end(), it->second);
     if (q == queue_.end()) {
@@ -300,6 +327,10 @@ void RunManager::apply_pending(LiveRun& run, Experiment& exp) {
   }
   const auto schema = exp.controller().schema();
   const double t = exp.time();  // the first sample computed with the new values
+  // A burst of changes within one chunk is one event per parameter: the value before the chunk
+  // and the value it ends with (every change is still answered).
+  std::map<std::size_t, std::pair<double, double>> coalesced;  // idx -> (old, value)
+  std::vector<std::pair<std::function<void(ParamResult)>, ParamResult>> answers;
   for (auto& change : batch) {
     Json applied = Json::object();
     for (const auto& [idx, value] : change.values) {
@@ -307,18 +338,20 @@ void RunManager::apply_pending(LiveRun& run, Experiment& exp) {
       if (!exp.controller().set_param(idx, value)) continue;  // validated before; cannot happen
       const std::string name(schema[idx].name);
       applied[name] = value;
-      record_event(run, t, "param", {{"name", name}, {"value", value}, {"old", old}});
+      auto [it, fresh] = coalesced.try_emplace(idx, old, value);
+      if (!fresh) it->second.second = value;
     }
-    {
-      std::lock_guard lock(run.mutex_);
-      run.params_ = params_json(exp.controller());
-    }
-    // Answered from the writer thread, after the events above are stored: a client that reads
-    // the run right after the answer sees them.
-    boost::asio::post(db_writer_, [done = std::move(change.done), res = ParamResult{200, {{"applied", applied}, {"t", t}}}] {
-      done(res);
-    });
+    answers.emplace_back(std::move(change.done), ParamResult{200, {{"applied", applied}, {"t", t}}});
   }
+  {
+    std::lock_guard lock(run.mutex_);
+    run.params_ = params_json(exp.controller());
+  }
+  for (const auto& [idx, v] : coalesced)
+    record_event(run, t, "param", {{"name", std::string(schema[idx].name)}, {"value", v.second}, {"old", v.first}});
+  // Answered from the writer thread, after the events above are stored: a client that reads
+  // the run right after the answer sees them.
+  for (auto& [done, res] : answers) boost::asio::post(db_writer_, [done = std::move(done), res = std::move(res)] { done(res); });
 }
 
 void RunManager::execute(const std::shared_ptr<LiveRun>& run_ptr) {
@@ -452,6 +485,7 @@ void RunManager::execute(const std::shared_ptr<LiveRun>& run_ptr) {
     finish_without_result(run, "failed", "could not store the result: " + *failure);
     return;
   }
+  boost::asio::post(db_writer_, [this, id = run.id()] { notify_stored(id); });  // e.g. the suite's last run
   std::vector<PendingChange> pending;
   {
     std::lock_guard lock(run.mutex_);

@@ -46,6 +46,7 @@ class RunManager {
     std::size_t max_queue = 256;   ///< queued runs beyond which submit() throws QueueFull
     std::size_t fast_chunk = 4096; ///< steps per chunk of a fast run (granularity of stop/tuning)
     double realtime_chunk_s = 1.0 / 30.0;  ///< wall time per chunk of a realtime run
+    std::size_t max_live_events = 1000;    ///< param/warning events kept in memory per run
   };
 
   RunManager(db::RunStore& store, Options options);
@@ -86,6 +87,10 @@ class RunManager {
 
   db::RunStore& store() noexcept { return store_; }
 
+  /// Called on the writer thread after a run's result is stored (e.g. to evaluate and cache a
+  /// suite when its last run finished).
+  void set_on_stored(std::function<void(std::int64_t run_id)> hook);
+
  private:
   void worker_loop();
   void execute(const std::shared_ptr<LiveRun>& run);
@@ -93,6 +98,7 @@ class RunManager {
   void record_event(LiveRun& run, std::optional<double> t, const std::string& kind, nlohmann::json payload);
   void finish_without_result(LiveRun& run, const std::string& status, const std::optional<std::string>& error);
   void enqueue_locked(std::shared_ptr<LiveRun> run);
+  void notify_stored(std::int64_t id);
   std::shared_ptr<LiveRun> make_run(std::int64_t id, const ExperimentConfig& cfg, Pace pace, Summarizer summarize = {});
 
   db::RunStore& store_;
@@ -108,6 +114,7 @@ class RunManager {
   bool stopping_ = false;
   std::string stop_reason_;
   std::vector<std::thread> workers_;
+  std::function<void(std::int64_t)> on_stored_;
 };
 
 }  // namespace pealab::runs
