@@ -1,5 +1,8 @@
 #include "db/run_store.hpp"
 
+#include <sys/statvfs.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <bit>
 #include <cstring>
@@ -51,8 +54,12 @@ const std::string kListColumns =
     "id, name, scenario, status, pace, controller, backend, NULL, dt, total_steps, steps_done, created_at, "
     "started_at, finished_at, metrics, error, version, suite_id, finals, events_dropped";
 
+bool file_system_read_only(const std::string& path) {
+  struct statvfs vfs {};
+  return ::statvfs(path.c_str(), &vfs) == 0 && (vfs.f_flag & ST_RDONLY);
+}
+
 bool is_full(const DbError& e) { return (e.code() & 0xff) == SQLITE_FULL; }
-bool is_read_only(const DbError& e) { return (e.code() & 0xff) == SQLITE_READONLY; }
 
 RunRow read_run(const Statement& s) {
   RunRow r;
@@ -141,60 +148,71 @@ RunStore::Lease RunStore::reader() {
 
 RunStore::RunStore(const std::string& path, Options options)
     : options_(std::move(options)), path_(path), reserve_path_(path + ".reserve") {
-  const bool existed = identity_of(path).has_value();
+  // Failures that mean "cannot write here now" (full disk, read-only file or file system, no
+  // room for the WAL index) open the store read-only; damage or a newer schema stay fatal.
+  const auto recoverable = [](const DbError& e) {
+    const int c = e.code() & 0xff;
+    return c == SQLITE_FULL || c == SQLITE_IOERR || c == SQLITE_CANTOPEN || c == SQLITE_READONLY;
+  };
   try {
-    writer_ = std::make_unique<Connection>(path, true);
+    open_writable();
+    return;
   } catch (const DbError& e) {
-    if (!existed) throw;
-    writer_ = std::make_unique<Connection>(path, Connection::Mode::kReadOnly);  // e.g. a read-only directory
+    if (!recoverable(e)) throw;
+    std::string why = e.what();
+    // A full disk at start: give the reserve back and try once more.
+    if (remove_file(reserve_path_)) {
+      try {
+        open_writable();
+        return;
+      } catch (const DbError& again) {
+        if (!recoverable(again)) throw;
+        why = again.what();
+      }
+    }
+    readers_.clear();
+    writer_.reset();
+    const bool ro_file = ::access(path.c_str(), W_OK) != 0 || file_system_read_only(path);
+    open_read_only(ro_file ? "the database file '" + path + "' is read-only (file permissions or a read-only file system)"
+                           : "the database '" + path + "' cannot be written (is the disk full?): " + why);
   }
+}
+
+void RunStore::open_writable() {
+  const std::string& path = path_;
+  writer_ = std::make_unique<Connection>(path, true);
   Connection& w = *writer_;
   if (auto id = identity_of(path)) {
     dev_ = id->dev;
     ino_ = id->ino;
   }
-  // Damage found at start is loud: better no server than one that serves a broken file.
-  {
-    auto s = w.prepare("PRAGMA quick_check");
-    std::string report;
-    while (s.step())
-      if (s.text(0) != "ok") report += (report.empty() ? "" : "; ") + s.text(0);
-    if (!report.empty())
-      throw DbError(SQLITE_CORRUPT, "database '" + path + "' is damaged (PRAGMA quick_check: " + report.substr(0, 400) +
-                                        "); restore it from a backup or move it away");
-  }
+  check_integrity(w);
   const int have = schema_version_of(w);
-  if (have > latest_schema_version())
-    throw DbError(SQLITE_ERROR, "database '" + path + "' has schema version " + std::to_string(have) +
-                                    ", newer than this pealab (" + std::to_string(latest_schema_version()) + ")");
   if (w.read_only()) {
     if (have < latest_schema_version())
-      throw DbError(SQLITE_READONLY, "database '" + path + "' is read-only and needs migrations to schema " +
-                                         std::to_string(latest_schema_version()) + " (it has " + std::to_string(have) +
-                                         "); make it writable once");
-    open_read_only("the database file '" + path + "' is read-only (file permissions or a read-only file system)");
-    return;
+      throw DbError(SQLITE_ERROR, "database '" + path + "' is read-only and needs migrations to schema " +
+                                      std::to_string(latest_schema_version()) + " (it has " + std::to_string(have) +
+                                      "); make it writable once");
+    throw DbError(SQLITE_READONLY, "the database file is read-only");
   }
-  try {
-    prepare_writer(have);
-  } catch (const DbError& e) {
-    if (!is_full(e) && !is_read_only(e)) throw;
-    // A full disk at start: give the reserve back and try once more, else serve what is stored.
-    if (remove_file(reserve_path_)) {
-      try {
-        prepare_writer(schema_version_of(w));
-      } catch (const DbError& again) {
-        if (!is_full(again) && !is_read_only(again)) throw;
-        open_read_only("the disk is full: " + std::string(again.what()));
-        return;
-      }
-    } else {
-      open_read_only(std::string(is_full(e) ? "the disk is full: " : "the database cannot be written: ") + e.what());
-      return;
-    }
-  }
+  prepare_writer(have);
   open_readers(static_cast<int>(Connection::Mode::kReadWrite));
   ensure_reserve_locked();
+}
+
+void RunStore::check_integrity(Connection& w) {
+  const int have = schema_version_of(w);
+  if (have > latest_schema_version())
+    throw DbError(SQLITE_ERROR, "database '" + path_ + "' has schema version " + std::to_string(have) +
+                                    ", newer than this pealab (" + std::to_string(latest_schema_version()) + ")");
+  // Damage found at start is loud: better no server than one that serves a broken file.
+  auto s = w.prepare("PRAGMA quick_check");
+  std::string report;
+  while (s.step())
+    if (s.text(0) != "ok") report += (report.empty() ? "" : "; ") + s.text(0);
+  if (!report.empty())
+    throw DbError(SQLITE_CORRUPT, "database '" + path_ + "' is damaged (PRAGMA quick_check: " + report.substr(0, 400) +
+                                      "); restore it from a backup or move it away");
 }
 
 int RunStore::schema_version_of(Connection& c) {
@@ -271,13 +289,26 @@ void RunStore::open_read_only(const std::string& reason) {
   status_ = "read_only";
   reason_ = reason;
   writable_ = false;
-  // A WAL database on a read-only file system has no WAL index to share: open it immutable.
-  try {
-    open_readers(static_cast<int>(Connection::Mode::kReadOnly));
-    auto c = reader();
-    c->prepare("SELECT count(*) FROM runs").step();
-  } catch (const DbError&) {
-    open_readers(static_cast<int>(Connection::Mode::kImmutable));
+  // A WAL database whose WAL index cannot be created (read-only file system, full disk) is
+  // opened immutable: what the last checkpoint wrote (a clean shutdown checkpoints everything).
+  for (const auto mode : {Connection::Mode::kReadOnly, Connection::Mode::kImmutable}) {
+    try {
+      writer_ = std::make_unique<Connection>(path_, mode);
+      if (auto id = identity_of(path_)) {
+        dev_ = id->dev;
+        ino_ = id->ino;
+      }
+      check_integrity(*writer_);
+      if (schema_version_of(*writer_) < latest_schema_version())
+        throw DbError(SQLITE_ERROR, "database '" + path_ + "' cannot be written (" + reason +
+                                        ") and needs migrations to schema " + std::to_string(latest_schema_version()));
+      open_readers(static_cast<int>(mode));
+      return;
+    } catch (const DbError& e) {
+      if ((e.code() & 0xff) == SQLITE_CORRUPT || mode == Connection::Mode::kImmutable ||
+          std::string(e.what()).find("needs migrations") != std::string::npos)
+        throw;
+    }
   }
 }
 

@@ -243,6 +243,8 @@ class RunStore {
   void ensure_reserve_locked();
   static int schema_version_of(Connection& c);
   void prepare_writer(int have);
+  void open_writable();
+  void check_integrity(Connection& c);
   void open_readers(int mode);
   void open_read_only(const std::string& reason);
   std::int64_t insert_run(Connection& c, const NewRun& run);

@@ -40,7 +40,7 @@ struct ServeOptions {
   std::size_t max_connections = 256;
   double max_values = 40e6;
   double max_response_values = 10e6;
-  double max_work = 2e8;
+  double max_work = 2e7;
   double max_realtime_s = 3600;
   std::int64_t max_events = 1000;
   std::string log_level = "info";
@@ -67,7 +67,8 @@ bool split_listen(const std::string& s, std::string& host, unsigned short& port)
 // `pealab serve` holds it (its pid is written in the file) or the file cannot be opened.
 bool lock_database(const std::string& db, std::string& error) {
   const std::string path = db + ".lock";
-  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);  // read-only file system: still lockable
   if (fd < 0) {
     error = "cannot open the lock file '" + path + "': " + std::strerror(errno);
     return false;

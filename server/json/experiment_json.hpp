@@ -25,8 +25,8 @@ class ConfigError : public std::runtime_error {
 struct ParseLimits {
   /// Largest samples x channels of one run (bounds memory: 8 bytes each).
   double max_values = 40e6;
-  /// Largest samples x RK4 substeps of one run (bounds CPU time: ~1e8 substeps is ~10 s of a core).
-  double max_work = 2e8;
+  /// Largest samples x RK4 substeps of one run (bounds CPU time; see README "Storage").
+  double max_work = 2e7;
 };
 
 /// Validates and converts an experiment document. Throws ConfigError.
