@@ -301,8 +301,16 @@ void WebSocketSession::on_write(beast::error_code ec, std::size_t) {
     timer_.cancel();
     return fail(*ctx_->log, ec, "ws write");
   }
-  if (live_) pump(false);
-  else pump_stored();
+  if (live_) {
+    pump(false);
+  } else {
+    try {
+      pump_stored();
+    } catch (const std::exception& e) {  // e.g. a corrupt stored trace: say so, never crash the I/O thread
+      enqueue_text(Json{{"type", "error"}, {"error", std::string("cannot stream: ") + e.what()}}.dump());
+      closing_ = true;
+    }
+  }
   if (!queue_.empty()) return do_write();
   if (final_queued_ || closing_) do_close();
 }

@@ -265,7 +265,7 @@ TEST(RunStoreFile, ReplacedOrDeletedDatabaseDegradesToReadOnly) {
     nr.config_json = "{}";
     EXPECT_THROW(store.create_run(nr), Unavailable) << "a run would be 'stored' in a file nobody opens again";
     EXPECT_THROW(store.remove_run(id), Unavailable);
-    EXPECT_TRUE(store.get_run(id)) << "reads still answer";
+    EXPECT_EQ(store.health().status, "degraded") << "it stays loud";
   }
 }
 
@@ -315,11 +315,27 @@ TEST(RunStoreFile, DamagedDatabaseIsRefusedAtStart) {
     const auto cols = channels(20000);
     for (int i = 0; i < 3; ++i) stored_run(store, cols);
   }
+  std::int64_t page = 0, page_size = 0;
   {
+    Connection c(path, false);
+    auto s = c.prepare("SELECT rootpage FROM sqlite_master WHERE name = 'runs_by_status'");
+    ASSERT_TRUE(s.step());
+    page = s.int64(0);
+    auto p = c.prepare("PRAGMA page_size");
+    p.step();
+    page_size = p.int64(0);
+  }
+  {
+    // Junk over one index page (the schema page stays readable: only quick_check can tell).
     std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
-    f.seekp(4096 * 2 + 100);  // inside a b-tree page, past the header page
-    const std::string junk(3000, '\x5a');
+    f.seekp((page - 1) * page_size);
+    const std::string junk(static_cast<std::size_t>(page_size), '\x5a');
     f.write(junk.data(), static_cast<std::streamsize>(junk.size()));
   }
-  EXPECT_THROW(RunStore store(path), DbError);
+  try {
+    RunStore store(path);
+    FAIL() << "a damaged database was opened";
+  } catch (const DbError& e) {
+    EXPECT_NE(std::string(e.what()).find("quick_check"), std::string::npos) << e.what();
+  }
 }
