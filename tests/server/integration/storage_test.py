@@ -49,23 +49,19 @@ class Tmpfs:
         os.rmdir(self.dir)
 
 
-def fill(path):
+def fill(path, name="filler"):
     """Writes a file until the file system is full; returns its path."""
-    filler = os.path.join(path, "filler")
-    with open(filler, "wb") as f:
-        chunk = b"\0" * (64 << 10)
-        try:
-            while True:
-                f.write(chunk)
-                f.flush()
-        except OSError:
-            pass
-        try:  # the last bytes
-            while True:
-                f.write(b"\0" * 512)
-                f.flush()
-        except OSError:
-            pass
+    filler = os.path.join(path, name)
+    fd = os.open(filler, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    try:
+        for size in (1 << 20, 64 << 10, 4096, 512, 1):
+            try:
+                while True:
+                    os.write(fd, b"\0" * size)
+            except OSError:
+                pass
+    finally:
+        os.close(fd)
     return filler
 
 
@@ -120,7 +116,8 @@ class StorageTest(unittest.TestCase):
         # The lock file cannot be created on a read-only file system: it exists from the first run.
         s2.start()
         self.addCleanup(s2.stop)
-        self.assertIn("read-only", open(s2.log_path).read())
+        with open(s2.log_path) as f:
+            self.assertIn("read-only", f.read())
         st, h = s2.get("/api/health")
         self.assertEqual(h["status"], "degraded")
         self.assertEqual(h["storage"]["status"], "read_only")
@@ -137,7 +134,9 @@ class StorageTest(unittest.TestCase):
     def test_full_disk_ends_runs_deletes_work_and_restart_starts(self):
         fs = Tmpfs("24m")
         self.addCleanup(fs.close)
-        s = harness.Server(db_dir=fs.dir, workers=1).start()
+        s = harness.Server(db_dir=fs.dir, workers=1)
+        s.log_path = os.path.join(self.dir, "server.log")  # not on the disk that fills
+        s.start()
         ids = []
         for i in range(3):
             st, r = s.post("/api/runs", experiment(1.0, name=f"kept {i}"))
@@ -146,26 +145,35 @@ class StorageTest(unittest.TestCase):
             self.assertEqual(s.wait_status(i)["status"], "completed")
         st, h = s.get("/api/health")
         self.assertGreater(h["storage"]["reserve_bytes"], 0)
+        # A delete checkpoints and truncates the WAL: from here on every write needs new blocks.
+        st, _ = s.request("DELETE", f"/api/runs/{ids[2]}")
+        self.assertEqual(st, 204)
+        # A realtime run holds the only worker; a bigger fast run waits; then the disk fills.
+        st, a = s.post("/api/runs", dict(experiment(1.5, name="ends on a full disk"), pace="realtime"))
+        st, b = s.post("/api/runs", experiment(4.0, name="starts on a full disk"))
+        s.wait_status(a["id"], ("running",))
         filler = fill(fs.dir)
         st, h = s.get("/api/health")
         self.assertLess(h["storage"]["free_bytes"], 1 << 20)
+        # Both end in a final state (their results cannot be stored: failed), none stays active.
+        for i in (a["id"], b["id"]):
+            run = s.wait_status(i, timeout=30)
+            self.assertIn(run["status"], FINAL, run)
         # New runs on a full disk: refused (507), or taken and ended in a final state, never stuck.
-        taken = []
-        for i in range(3):
+        for i in range(2):
             st, r = s.post("/api/runs", experiment(2.0, name=f"on a full disk {i}"))
             self.assertIn(st, (201, 507), r)
             if st == 201:
-                taken.append(r["id"])
+                self.assertIn(s.wait_status(r["id"], timeout=30)["status"], FINAL)
             else:
                 self.assertIn("disk is full", r["error"])
-        for i in taken:
-            run = s.wait_status(i, timeout=30)
-            self.assertIn(run["status"], FINAL)
-        # Deletes work on the full disk (the reserve makes room for the WAL).
+        # Deletes work on the full disk: the reserve makes room for the WAL (and is used up).
         st, _ = s.request("DELETE", f"/api/runs/{ids[0]}")
         self.assertEqual(st, 204)
         st, _ = s.get(f"/api/runs/{ids[0]}")
         self.assertEqual(st, 404)
+        st, h = s.get("/api/health")
+        self.assertEqual(h["storage"]["reserve_bytes"], 0, "the reserve was not needed: the test did not fill the disk")
         # Any row left queued/running with no worker can be stopped or deleted.
         st, page = s.get("/api/runs?limit=500")
         for run in page["runs"]:
@@ -174,19 +182,23 @@ class StorageTest(unittest.TestCase):
                 self.assertEqual(st, 204, run)
         s.stop()
         # A restart while the disk is still full starts (read-only if it must) and serves.
-        fill(fs.dir)
-        s2 = harness.Server(db_dir=fs.dir, workers=1).start()
+        fill(fs.dir, "filler2")
+        s2 = harness.Server(db_dir=fs.dir, workers=1)
+        s2.log_path = os.path.join(self.dir, "server2.log")
+        s2.start()
         self.addCleanup(s2.stop)
         st, h = s2.get("/api/health")
         self.assertEqual(st, 200)
+        if h["status"] != "ok":  # it could not get room for its WAL index: read-only, and says so
+            self.assertEqual(h["storage"]["status"], "read_only")
+            self.assertIn("disk", h["reason"])
         st, page = s2.get("/api/runs?limit=500")
         self.assertEqual(st, 200)
         self.assertTrue(all(r["status"] in FINAL for r in page["runs"]), page)
         st, _ = s2.request("DELETE", f"/api/runs/{ids[1]}")
         self.assertIn(st, (204, 503))
         os.remove(filler)
-        if os.path.exists(filler + "2"):
-            os.remove(filler + "2")
+        os.remove(os.path.join(fs.dir, "filler2"))
 
     def test_interrupted_suite_is_not_completed_and_get_does_not_write(self):
         s = harness.Server(db_dir=self.dir, workers=1).start()
@@ -247,19 +259,19 @@ class StorageTest(unittest.TestCase):
 
     def test_cost_bounds_name_the_field_and_limits_are_served(self):
         s = harness.Server(db_dir=self.dir, workers=1,
-                           extra=["--max-work", "1e5", "--max-realtime-s", "60"]).start()
+                           extra=["--max-work", "1e6", "--max-realtime-s", "60"]).start()
         self.addCleanup(s.stop)
         st, lim = s.get("/api/limits")
         self.assertEqual(st, 200)
-        self.assertEqual(lim["max_work"]["value"], 1e5)
+        self.assertEqual(lim["max_work"]["value"], 1e6)
         self.assertEqual(lim["max_realtime_s"]["value"], 60)
         self.assertEqual(lim["max_events"]["value"], 1000)
         for k in ("max_values", "max_response_values"):
             self.assertIn(k, lim)
-        st, e = s.post("/api/runs", experiment(30.0))  # 150,500 samples x 1 substep > 1e5
+        st, e = s.post("/api/runs", experiment(300.0))  # 1,500,500 samples x 1 substep > 1e6
         self.assertEqual((st, e.get("field")), (400, "duration"), e)
         self.assertIn("substeps", e["error"])
-        self.assertIn("1e+05", e["error"].replace("100000", "1e+05"))
+        self.assertIn("1500500", e["error"])
         st, e = s.post("/api/runs", dict(experiment(120.0, dt=0.01), pace="realtime"))
         self.assertEqual((st, e.get("field")), (400, "duration"), e)
         self.assertIn("realtime", e["error"])
