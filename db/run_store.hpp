@@ -148,7 +148,7 @@ class RunStore {
     std::string version = "0.0.0";  ///< stored with each new run
     /// Encoding of new trace blobs: trace_codec::kEncoding, or "f64le" (raw; benchmarks and
     /// tests of older databases).
-    std::string trace_encoding = "zstd-delta2-shuffle-64k";
+    std::string trace_encoding = "zstd-poly-shuffle-64k";
     /// param and warning events stored per run; beyond, they are counted in events_dropped
     /// (status and stop events are always stored).
     std::int64_t max_events = 1000;

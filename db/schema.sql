@@ -41,7 +41,7 @@ CREATE INDEX runs_by_created ON runs (created_at);
 CREATE INDEX runs_by_status ON runs (status);
 CREATE INDEX runs_by_suite ON runs (suite_id);
 
--- One row per recorded channel. encoding 'zstd-delta2-shuffle-64k': blocks of 64 Ki samples,
+-- One row per recorded channel. encoding 'zstd-poly-shuffle-64k': blocks of 64 Ki samples,
 -- each compressed on its own, with XXH64 checksums (db/trace_codec.hpp); 'f64le' (older rows):
 -- raw little-endian IEEE-754 float64.
 CREATE TABLE traces (

@@ -44,10 +44,40 @@ double from_ordered(std::uint64_t o) {
 std::uint64_t zigzag(std::uint64_t d) { return (d << 1) ^ (std::uint64_t(0) - (d >> 63)); }
 std::uint64_t unzigzag(std::uint64_t z) { return (z >> 1) ^ (std::uint64_t(0) - (z & 1)); }
 
-// Residuals of one block (wrapping integer arithmetic: exact both ways).
-void forward(std::span<const double> v, Transform tr, std::vector<std::uint64_t>& r) {
+// Prediction of o[i] from the k previous ordered values by the k-th difference (Newton's forward
+// polynomial through them): sum_{j=1..k} (-1)^(j+1) C(k, j) o[i-j], in wrapping uint64.
+constexpr std::uint64_t kBinom[5][5] = {{1}, {1, 1}, {1, 2, 1}, {1, 3, 3, 1}, {1, 4, 6, 4, 1}};
+inline std::uint64_t predict(const std::uint64_t* prev, int k) {  // prev[0] = o[i-1], ...
+  std::uint64_t p = 0;
+  for (int j = 1; j <= k; ++j) p += (j % 2 ? 1 : std::uint64_t(0) - 1) * kBinom[k][j] * prev[j - 1];
+  return p;
+}
+
+// The polynomial order (1..4) that leaves the fewest significant residual bits in a block:
+// very smooth channels (references, slow states) gain ~10 bits a sample per order, noisy ones
+// lose a bit per order.
+int best_order(std::span<const double> v) {
+  std::uint64_t bits[5] = {};
+  std::uint64_t prev[4] = {};
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const std::uint64_t o = to_ordered(v[i]);
+    for (int k = 1; k <= 4; ++k) bits[k] += 64 - static_cast<unsigned>(std::countl_zero(zigzag(o - predict(prev, k))));
+    prev[3] = prev[2];
+    prev[2] = prev[1];
+    prev[1] = prev[0];
+    prev[0] = o;
+  }
+  int best = 1;
+  for (int k = 2; k <= 4; ++k)
+    if (bits[k] < bits[best]) best = k;
+  return best;
+}
+
+// Residuals of one block (wrapping integer arithmetic: exact both ways). `order` is used by kAuto.
+void forward(std::span<const double> v, Transform tr, int order, std::vector<std::uint64_t>& r) {
   r.resize(v.size());
   std::uint64_t p1 = 0, p2 = 0;  // previous two ordered values (0 before the block)
+  std::uint64_t prev[4] = {};
   for (std::size_t i = 0; i < v.size(); ++i) {
     const std::uint64_t o = to_ordered(v[i]);
     switch (tr) {
@@ -55,14 +85,20 @@ void forward(std::span<const double> v, Transform tr, std::vector<std::uint64_t>
       case Transform::kXorPrev: r[i] = o ^ p1; break;
       case Transform::kDelta1: r[i] = zigzag(o - p1); break;
       case Transform::kDelta2: r[i] = zigzag(o - (2 * p1 - p2)); break;  // o - p1 - (p1 - p2)
+      case Transform::kAuto: r[i] = zigzag(o - predict(prev, order)); break;
     }
     p2 = p1;
     p1 = o;
+    prev[3] = prev[2];
+    prev[2] = prev[1];
+    prev[1] = prev[0];
+    prev[0] = o;
   }
 }
 
-void inverse(std::span<const std::uint64_t> r, Transform tr, double* out) {
+void inverse(std::span<const std::uint64_t> r, Transform tr, int order, double* out) {
   std::uint64_t p1 = 0, p2 = 0;
+  std::uint64_t prev[4] = {};
   for (std::size_t i = 0; i < r.size(); ++i) {
     std::uint64_t o = 0;
     switch (tr) {
@@ -70,10 +106,15 @@ void inverse(std::span<const std::uint64_t> r, Transform tr, double* out) {
       case Transform::kXorPrev: o = r[i] ^ p1; break;
       case Transform::kDelta1: o = unzigzag(r[i]) + p1; break;
       case Transform::kDelta2: o = unzigzag(r[i]) + (2 * p1 - p2); break;
+      case Transform::kAuto: o = unzigzag(r[i]) + predict(prev, order); break;
     }
     out[i] = from_ordered(o);
     p2 = p1;
     p1 = o;
+    prev[3] = prev[2];
+    prev[2] = prev[1];
+    prev[1] = prev[0];
+    prev[0] = o;
   }
 }
 
@@ -114,13 +155,19 @@ Encoded encode(std::span<const double> samples, Transform transform, int level) 
   try {
     for (std::size_t k = 0; k < blocks; ++k) {
       const std::size_t b = k * kBlockSamples, m = std::min(kBlockSamples, n - b);
-      forward(samples.subspan(b, m), transform, residuals);
+      const auto block = samples.subspan(b, m);
+      const int order = transform == Transform::kAuto ? best_order(block) : 0;
+      forward(block, transform, order, residuals);
       shuffle(residuals, shuffled);
       const std::size_t at = e.blob.size();
-      e.blob.resize(at + ZSTD_compressBound(shuffled.size()));
-      const std::size_t size =
-          ZSTD_compressCCtx(cctx, e.blob.data() + at, e.blob.size() - at, shuffled.data(), shuffled.size(), level);
-      if (ZSTD_isError(size)) throw std::runtime_error(std::string("zstd: ") + ZSTD_getErrorName(size));
+      // kAuto: the block starts with its order (1 byte), then the zstd frame.
+      const std::size_t head = transform == Transform::kAuto ? 1 : 0;
+      e.blob.resize(at + head + ZSTD_compressBound(shuffled.size()));
+      if (head) e.blob[at] = std::byte(order);
+      const std::size_t packed = ZSTD_compressCCtx(cctx, e.blob.data() + at + head, e.blob.size() - at - head,
+                                                   shuffled.data(), shuffled.size(), level);
+      if (ZSTD_isError(packed)) throw std::runtime_error(std::string("zstd: ") + ZSTD_getErrorName(packed));
+      const std::size_t size = head + packed;
       e.blob.resize(at + size);
       std::byte* entry = e.blob.data() + 4 + kEntryBytes * k;
       put_u32(entry, static_cast<std::uint32_t>(size));
@@ -167,17 +214,26 @@ void decode(const ReadBytes& read, std::size_t blob_size, std::uint64_t checksum
       if (xxh64(packed) != get_u64(header.data() + 4 + kEntryBytes * k + 4))
         throw Corrupt("block " + std::to_string(k) + " does not match its checksum");
       shuffled.resize(m * 8);
-      const std::size_t got = ZSTD_decompressDCtx(dctx, shuffled.data(), shuffled.size(), packed.data(), packed.size());
+      int order = 0;
+      std::size_t head = 0;
+      if (transform == Transform::kAuto) {
+        if (packed.empty()) throw Corrupt("block " + std::to_string(k) + " is empty");
+        order = std::to_integer<int>(packed[0]);
+        head = 1;
+        if (order < 1 || order > 4) throw Corrupt("block " + std::to_string(k) + " has an unknown prediction order");
+      }
+      const std::size_t got =
+          ZSTD_decompressDCtx(dctx, shuffled.data(), shuffled.size(), packed.data() + head, packed.size() - head);
       if (ZSTD_isError(got) || got != shuffled.size())
         throw Corrupt("block " + std::to_string(k) + " does not decompress to its " + std::to_string(m) + " samples");
       unshuffle(shuffled, residuals);
       // The whole block decodes (the prediction runs from its start); copy the window's part.
       const std::size_t lo = std::max(begin, b), hi = std::min(end, b + m);
       if (lo == b && hi == b + m) {
-        inverse(residuals, transform, out.data() + (b - begin));
+        inverse(residuals, transform, order, out.data() + (b - begin));
       } else {
         values.resize(m);
-        inverse(residuals, transform, values.data());
+        inverse(residuals, transform, order, values.data());
         std::copy(values.begin() + static_cast<std::ptrdiff_t>(lo - b), values.begin() + static_cast<std::ptrdiff_t>(hi - b),
                   out.begin() + static_cast<std::ptrdiff_t>(lo - begin));
       }

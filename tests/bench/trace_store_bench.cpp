@@ -1,5 +1,5 @@
 // Trace storage benchmark: the paper suite's traces stored raw ('f64le', as before 0004) and
-// compressed (db/trace_codec: delta2 + byte shuffle + zstd), side by side in one run.
+// compressed (db/trace_codec: polynomial prediction + byte shuffle + zstd), side by side in one run.
 // Prints the size ratio per transform, then medians of store time (save_result of one run),
 // full trace read time (every channel) and a narrow window read (1,000 samples of 3 channels).
 // Run: build/tests/bench/trace_store_bench [--jobs N] [--dir /tmp]   (a benchmark, not a test)
@@ -96,13 +96,21 @@ int main(int argc, char** argv) {
   using T = db::trace_codec::Transform;
   const std::pair<T, const char*> transforms[] = {
       {T::kNone, "shuffle only"}, {T::kXorPrev, "xor previous + shuffle"}, {T::kDelta1, "delta1 + shuffle"},
-      {T::kDelta2, "delta2 + shuffle (stored)"}};
+      {T::kDelta2, "delta2 + shuffle"}, {T::kAuto, "poly 1-4/block + shuffle (stored)"}};
   for (const auto& [tr, label] : transforms) {
     std::size_t bytes = 0;
     t0 = Clock::now();
     for (const auto& r : runs)
       for (const auto& c : r.columns) bytes += db::trace_codec::encode(c, tr).blob.size();
-    std::printf("  %-28s %8.2f MB  ratio %5.2fx  encode %6.0f ms\n", label, bytes / 1e6, values * 8.0 / bytes, ms_since(t0));
+    std::printf("  %-32s %8.2f MB  ratio %5.2fx  encode %6.0f ms\n", label, bytes / 1e6, values * 8.0 / bytes, ms_since(t0));
+  }
+  for (int level : {3, 9}) {  // the stored transform at higher zstd levels
+    std::size_t bytes = 0;
+    t0 = Clock::now();
+    for (const auto& r : runs)
+      for (const auto& c : r.columns) bytes += db::trace_codec::encode(c, T::kAuto, level).blob.size();
+    std::printf("  poly + shuffle, zstd %-2d         %8.2f MB  ratio %5.2fx  encode %6.0f ms\n", level, bytes / 1e6,
+                values * 8.0 / bytes, ms_since(t0));
   }
   // Per channel name, with the stored transform.
   std::map<std::string, std::pair<std::size_t, std::size_t>> per;
@@ -117,7 +125,7 @@ int main(int argc, char** argv) {
   std::printf("\n");
 
   // 2. Store and read, raw and compressed, same runs, same process.
-  for (const char* enc : {"f64le", "zstd-delta2-shuffle-64k"}) {
+  for (const char* enc : {"f64le", "zstd-poly-shuffle-64k"}) {
     const std::string path = dir + "/pealab-trace-bench-" + std::string(enc) + ".db";
     for (const char* ext : {"", "-wal", "-shm", ".reserve"}) std::filesystem::remove(path + ext);
     std::vector<double> store_ms, read_ms, window_ms;
