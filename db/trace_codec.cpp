@@ -44,28 +44,24 @@ double from_ordered(std::uint64_t o) {
 std::uint64_t zigzag(std::uint64_t d) { return (d << 1) ^ (std::uint64_t(0) - (d >> 63)); }
 std::uint64_t unzigzag(std::uint64_t z) { return (z >> 1) ^ (std::uint64_t(0) - (z & 1)); }
 
-// Prediction of o[i] from the k previous ordered values by the k-th difference (Newton's forward
-// polynomial through them): sum_{j=1..k} (-1)^(j+1) C(k, j) o[i-j], in wrapping uint64.
-constexpr std::uint64_t kBinom[5][5] = {{1}, {1, 1}, {1, 2, 1}, {1, 3, 3, 1}, {1, 4, 6, 4, 1}};
-inline std::uint64_t predict(const std::uint64_t* prev, int k) {  // prev[0] = o[i-1], ...
-  std::uint64_t p = 0;
-  for (int j = 1; j <= k; ++j) p += (j % 2 ? 1 : std::uint64_t(0) - 1) * kBinom[k][j] * prev[j - 1];
-  return p;
-}
+// The prediction of o[i] by the polynomial through the k previous values leaves the k-th
+// backward difference: o[i] - sum_{j=1..k} (-1)^(j+1) C(k, j) o[i-j] = Δ^k o[i] (wrapping uint64).
 
 // The polynomial order (1..4) that leaves the fewest significant residual bits in a block:
 // very smooth channels (references, slow states) gain ~10 bits a sample per order, noisy ones
 // lose a bit per order.
 int best_order(std::span<const double> v) {
+  // o - prediction_k = the k-th backward difference of o: a chain of differences per sample.
   std::uint64_t bits[5] = {};
-  std::uint64_t prev[4] = {};
+  std::uint64_t last[4] = {};  // last[k-1] = previous sample's (k-1)-th difference (last[0] = o)
   for (std::size_t i = 0; i < v.size(); ++i) {
-    const std::uint64_t o = to_ordered(v[i]);
-    for (int k = 1; k <= 4; ++k) bits[k] += 64 - static_cast<unsigned>(std::countl_zero(zigzag(o - predict(prev, k))));
-    prev[3] = prev[2];
-    prev[2] = prev[1];
-    prev[1] = prev[0];
-    prev[0] = o;
+    std::uint64_t d = to_ordered(v[i]);
+    for (int k = 1; k <= 4; ++k) {
+      const std::uint64_t next = d - last[k - 1];
+      last[k - 1] = d;
+      d = next;
+      bits[k] += 64 - static_cast<unsigned>(std::countl_zero(zigzag(d)));
+    }
   }
   int best = 1;
   for (int k = 2; k <= 4; ++k)
@@ -85,20 +81,51 @@ void forward(std::span<const double> v, Transform tr, int order, std::vector<std
       case Transform::kXorPrev: r[i] = o ^ p1; break;
       case Transform::kDelta1: r[i] = zigzag(o - p1); break;
       case Transform::kDelta2: r[i] = zigzag(o - (2 * p1 - p2)); break;  // o - p1 - (p1 - p2)
-      case Transform::kAuto: r[i] = zigzag(o - predict(prev, order)); break;
+      case Transform::kAuto: {  // the order-th difference (o minus its order-k polynomial prediction)
+        std::uint64_t d = o;
+        for (int k = 0; k < order; ++k) {
+          const std::uint64_t next = d - prev[k];
+          prev[k] = d;
+          d = next;
+        }
+        r[i] = zigzag(d);
+        break;
+      }
     }
     p2 = p1;
     p1 = o;
-    prev[3] = prev[2];
-    prev[2] = prev[1];
-    prev[1] = prev[0];
+  }
+}
+
+// kAuto's inverse for one order, the order a compile-time constant (the hot loop of a read).
+template <int K>
+void inverse_poly(std::span<const std::uint64_t> r, double* out) {
+  std::uint64_t prev[4] = {};
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    std::uint64_t p;
+    if constexpr (K == 1) p = prev[0];
+    else if constexpr (K == 2) p = 2 * prev[0] - prev[1];
+    else if constexpr (K == 3) p = 3 * prev[0] - 3 * prev[1] + prev[2];
+    else p = 4 * prev[0] - 6 * prev[1] + 4 * prev[2] - prev[3];
+    const std::uint64_t o = unzigzag(r[i]) + p;
+    out[i] = from_ordered(o);
+    if constexpr (K >= 4) prev[3] = prev[2];
+    if constexpr (K >= 3) prev[2] = prev[1];
+    if constexpr (K >= 2) prev[1] = prev[0];
     prev[0] = o;
   }
 }
 
 void inverse(std::span<const std::uint64_t> r, Transform tr, int order, double* out) {
+  if (tr == Transform::kAuto) {
+    switch (order) {
+      case 1: return inverse_poly<1>(r, out);
+      case 2: return inverse_poly<2>(r, out);
+      case 3: return inverse_poly<3>(r, out);
+      default: return inverse_poly<4>(r, out);
+    }
+  }
   std::uint64_t p1 = 0, p2 = 0;
-  std::uint64_t prev[4] = {};
   for (std::size_t i = 0; i < r.size(); ++i) {
     std::uint64_t o = 0;
     switch (tr) {
@@ -106,15 +133,11 @@ void inverse(std::span<const std::uint64_t> r, Transform tr, int order, double* 
       case Transform::kXorPrev: o = r[i] ^ p1; break;
       case Transform::kDelta1: o = unzigzag(r[i]) + p1; break;
       case Transform::kDelta2: o = unzigzag(r[i]) + (2 * p1 - p2); break;
-      case Transform::kAuto: o = unzigzag(r[i]) + predict(prev, order); break;
+      case Transform::kAuto: break;  // above
     }
     out[i] = from_ordered(o);
     p2 = p1;
     p1 = o;
-    prev[3] = prev[2];
-    prev[2] = prev[1];
-    prev[1] = prev[0];
-    prev[0] = o;
   }
 }
 
@@ -122,19 +145,22 @@ void inverse(std::span<const std::uint64_t> r, Transform tr, int order, double* 
 void shuffle(std::span<const std::uint64_t> r, std::vector<std::byte>& out) {
   const std::size_t n = r.size();
   out.resize(n * 8);
+  auto* p = reinterpret_cast<unsigned char*>(out.data());
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint64_t x = r[i];
-    for (std::size_t b = 0; b < 8; ++b) out[b * n + i] = std::byte((x >> (8 * b)) & 0xff);
+    for (std::size_t b = 0; b < 8; ++b) p[b * n + i] = static_cast<unsigned char>(x >> (8 * b));
   }
 }
+
 void unshuffle(std::span<const std::byte> in, std::vector<std::uint64_t>& r) {
   const std::size_t n = in.size() / 8;
-  r.assign(n, 0);
-  for (std::size_t b = 0; b < 8; ++b) {
-    const std::byte* plane = in.data() + b * n;
-    const unsigned shift = static_cast<unsigned>(8 * b);
-    for (std::size_t i = 0; i < n; ++i) r[i] |= std::uint64_t(std::to_integer<unsigned>(plane[i])) << shift;
-  }
+  r.resize(n);
+  const auto* p = reinterpret_cast<const unsigned char*>(in.data());
+  // One pass over the eight planes at once (eight sequential streams).
+  for (std::size_t i = 0; i < n; ++i)
+    r[i] = std::uint64_t(p[i]) | std::uint64_t(p[n + i]) << 8 | std::uint64_t(p[2 * n + i]) << 16 |
+           std::uint64_t(p[3 * n + i]) << 24 | std::uint64_t(p[4 * n + i]) << 32 | std::uint64_t(p[5 * n + i]) << 40 |
+           std::uint64_t(p[6 * n + i]) << 48 | std::uint64_t(p[7 * n + i]) << 56;
 }
 
 }  // namespace
