@@ -315,7 +315,8 @@ void RunStore::open_read_only(const std::string& reason) {
 StoreHealth RunStore::health() {
   StoreHealth h;
   {
-    std::lock_guard lock(writer_mutex_);
+    // Not the writer mutex: health answers while a large result is being written.
+    std::lock_guard lock(state_mutex_);
     check_file_locked();
     h.status = status_;
     h.reason = reason_;
@@ -328,7 +329,7 @@ StoreHealth RunStore::health() {
 }
 
 bool RunStore::writable() {
-  std::lock_guard lock(writer_mutex_);
+  std::lock_guard lock(state_mutex_);
   check_file_locked();
   return writable_;
 }
@@ -362,13 +363,18 @@ void RunStore::ensure_reserve_locked() {
 template <class F>
 auto RunStore::write(F&& f, bool use_reserve) {
   std::lock_guard lock(writer_mutex_);
-  check_file_locked();
-  if (!writable_) throw Unavailable("the database is " + status_ + ": " + reason_);
+  const auto refuse = [this] {
+    std::lock_guard state(state_mutex_);
+    check_file_locked();
+    return writable_ ? std::string() : "the database is " + status_ + ": " + reason_;
+  };
+  if (auto why = refuse(); !why.empty()) throw Unavailable(why);
   try {
     return f(*writer_);
   } catch (const DbError& e) {
     if ((e.code() & 0xff) == SQLITE_READONLY) {
       // e.g. SQLITE_READONLY_DBMOVED: the file went away under us.
+      std::lock_guard state(state_mutex_);
       degrade_locked("degraded", std::string("the database became read-only while serving: ") + e.what());
       throw Unavailable("the database is " + status_ + ": " + reason_);
     }

@@ -237,7 +237,7 @@ class RunStore {
   /// back and retries once.
   template <class F>
   auto write(F&& f, bool use_reserve = false);
-  /// Under writer_mutex_: the path still names the file we opened; else degrade.
+  /// Under state_mutex_: the path still names the file we opened; else degrade.
   void check_file_locked();
   void degrade_locked(std::string status, std::string reason);
   void ensure_reserve_locked();
@@ -254,7 +254,8 @@ class RunStore {
   Options options_;
   std::string path_, reserve_path_;
   std::uint64_t dev_ = 0, ino_ = 0;  // identity of the database file when opened
-  std::string status_ = "ok", reason_;  // guarded by writer_mutex_
+  std::mutex state_mutex_;               // guards status_ and reason_ (never held while writing)
+  std::string status_ = "ok", reason_;
   std::atomic<bool> writable_{true};
   std::string startup_note_;
   std::mutex writer_mutex_;
