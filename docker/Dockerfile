@@ -1,13 +1,39 @@
-# pealab on Debian 12: the same package list as the Makefile and CI.
-FROM debian:12
+# pealab on Debian 12, in two stages: `build` has the compilers, the -dev packages and Node (for
+# the web vendor step); the runtime stage has the server binary, the built web assets and the
+# shared libraries the binary links (found by ldd, mapped to their Debian packages), nothing else.
+#   buildah bud -f docker/Dockerfile -t pealab:0.1.0 .     (or docker build; see README "Container")
+FROM debian:12 AS build
 WORKDIR /src
 COPY docker/install-deps.sh docker/install-deps.sh
-RUN bash docker/install-deps.sh
+RUN bash docker/install-deps.sh --build && rm -rf /var/lib/apt/lists/*
 COPY . .
-RUN make build
-EXPOSE 8080
-# The database (and, without compose secrets, the token file) live on a volume.
+RUN cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DPEALAB_BUILD_TESTS=OFF \
+ && cmake --build build --target pealab web_vendor -j "$(nproc)" \
+ && mkdir -p /out/web \
+ && cp -a web/index.html web/favicon.svg web/css web/js web/vendor web/docs /out/web/ \
+ && install -m 0755 -s build/pealab /out/pealab \
+ && ldd build/pealab | awk '$3 ~ /^\// {print $3}' | xargs -r dpkg -S 2>/dev/null \
+      | cut -d: -f1 | sort -u > /out/runtime-packages.txt \
+ && cat /out/runtime-packages.txt
+
+FROM debian:12
+COPY --from=build /out/runtime-packages.txt /tmp/runtime-packages.txt
+RUN apt-get update -qq \
+ && DEBIAN_FRONTEND=noninteractive xargs -a /tmp/runtime-packages.txt apt-get install -y -qq --no-install-recommends \
+ && rm -rf /var/lib/apt/lists/* /var/cache/apt/* /usr/share/doc /usr/share/man /usr/share/locale /tmp/runtime-packages.txt \
+ && useradd --system --uid 10001 --user-group --home-dir /data --no-create-home --shell /usr/sbin/nologin pealab \
+ && mkdir -p /data && chown pealab:pealab /data && chmod 0700 /data
+COPY --from=build /out/pealab /usr/local/bin/pealab
+COPY --from=build /out/web /usr/share/pealab/web
+USER pealab
+WORKDIR /data
+# The database and the token live on the volume.
 VOLUME ["/data"]
-HEALTHCHECK --interval=30s --timeout=3s CMD curl -fsS http://127.0.0.1:8080/api/health || exit 1
-# Inside a container the server must listen beyond loopback, which requires a token file.
-CMD ["./build/pealab", "serve", "--listen", "0.0.0.0:8080", "--db", "/data/pealab.db", "--token-file", "/data/token"]
+EXPOSE 8080
+# bash's /dev/tcp: no curl in the image. HTTP/1.0 needs no Host header.
+HEALTHCHECK --interval=30s --timeout=3s --start-period=10s \
+  CMD ["bash", "-c", "exec 3<>/dev/tcp/127.0.0.1/8080 && printf 'GET /api/health HTTP/1.0\\r\\n\\r\\n' >&3 && grep -q '\"ok\":true' <&3"]
+# Inside a container the server listens beyond loopback, which requires a token: on the first
+# start it is generated on the volume (mode 0600) and printed once (`docker logs`).
+CMD ["pealab", "serve", "--listen", "0.0.0.0:8080", "--db", "/data/pealab.db", "--web-root", "/usr/share/pealab/web", \
+     "--token-file", "/data/token", "--generate-token"]

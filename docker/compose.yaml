@@ -1,10 +1,13 @@
 # pealab in a container: the server on 0.0.0.0:8080 inside (so a token is required), published on
-# the host's loopback only, the database on a named volume, the token as a compose secret.
+# the host's loopback only, the database and the token on a named volume. On the first start the
+# server generates the token (mode 0600 on the volume) and prints it once:
 #
-#   head -c 32 /dev/urandom | base64 > docker/pealab.token     # once; never commit it
 #   docker compose -f docker/compose.yaml up --build -d
+#   docker compose -f docker/compose.yaml logs pealab | grep -A1 'generated an access token'
 #   curl -s localhost:8080/api/health
 #
+# To bring your own token instead, put it in a file the container user (uid 10001) can read with
+# mode 0600 and pass `--token-file` pointing at it (e.g. a bind mount); drop --generate-token.
 # To serve the lab network, publish "8080:8080" instead (the token already guards it).
 services:
   pealab:
@@ -12,21 +15,18 @@ services:
       context: ..
       dockerfile: docker/Dockerfile
     image: pealab:0.1.0
-    command: ["./build/pealab", "serve", "--listen", "0.0.0.0:8080", "--db", "/data/pealab.db",
-              "--token-file", "/run/secrets/pealab_token", "--workers", "2"]
+    command: ["pealab", "serve", "--listen", "0.0.0.0:8080", "--db", "/data/pealab.db",
+              "--web-root", "/usr/share/pealab/web", "--token-file", "/data/token", "--generate-token",
+              "--workers", "2"]
     ports:
       - "127.0.0.1:8080:8080"
     volumes:
       - pealab-data:/data
-    secrets:
-      - pealab_token
     stop_signal: SIGTERM     # drains: running runs stop and are stored
+    # The drain stores the results of the runs in progress; with big results that takes longer
+    # than the runtime's default 10 s (measured: README "Under load"), so allow 30 s.
     stop_grace_period: 30s
     restart: unless-stopped
-
-secrets:
-  pealab_token:
-    file: ./pealab.token
 
 volumes:
   pealab-data:

@@ -21,6 +21,14 @@ PACKAGES=(
   curl python3             # used by the server integration tests and the README examples
 )
 
+# --build (the container's build stage): what building the server needs, not what the tests do.
+if [ "${1:-}" = "--build" ]; then
+  test_only=" libgtest-dev libgmock-dev googletest libbenchmark-dev chromium curl python3 sqlite3 git "
+  kept=()
+  for p in "${PACKAGES[@]}"; do [[ "$test_only" == *" $p "* ]] || kept+=("$p"); done
+  PACKAGES=("${kept[@]}")
+fi
+
 missing=()
 for p in "${PACKAGES[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then

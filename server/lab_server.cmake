@@ -23,6 +23,8 @@ target_sources(pealab_server PRIVATE
   http/http_session.cpp
   http/websocket_session.cpp
   http/server.cpp
+  http/work_pool.cpp
+  http/ws_budget.cpp
   runs/run_manager.cpp
   api/api.cpp
   api/runs_routes.cpp

@@ -36,6 +36,14 @@ bool constant_time_equal(const std::string& a, const std::string& b) {
   return diff == 0;
 }
 
+// "application/json", any case, parameters (charset) allowed.
+bool is_json_media_type(std::string_view v) {
+  v = v.substr(0, v.find(';'));
+  while (!v.empty() && (v.back() == ' ' || v.back() == '\t')) v.remove_suffix(1);
+  while (!v.empty() && (v.front() == ' ' || v.front() == '\t')) v.remove_prefix(1);
+  return lower(std::string(v)) == "application/json";
+}
+
 bool is_mutating(const std::string& method) {
   return method == "POST" || method == "PATCH" || method == "DELETE" || method == "PUT";
 }
@@ -135,12 +143,17 @@ Api::Api(db::RunStore& store, runs::RunManager& runs, ApiOptions options)
 
   auto& r = router_;
   const auto id_of = [](const http::PathParams& p) { return parse_id(p.at("id")); };
-  r.add("GET", "/api/health", sync([this](const Request&, const http::PathParams&) { return health(); }));
-  r.add("GET", "/api/version", sync([this](const Request&, const http::PathParams&) { return version(); }));
-  r.add("GET", "/api/controllers", sync([this](const Request&, const http::PathParams&) { return controllers(); }));
-  r.add("GET", "/api/plant", sync([this](const Request&, const http::PathParams&) { return plant(); }));
-  r.add("GET", "/api/presets", sync([this](const Request&, const http::PathParams&) { return presets(); }));
-  r.add("GET", "/api/openapi.json", sync([this](const Request&, const http::PathParams&) { return openapi(); }));
+  // Lanes (http::Lane): answers from memory run inline on the network thread; database work on
+  // the small-work pool; traces and comparisons on the large-answer pool.
+  constexpr auto kInline = http::Lane::kInline, kHeavy = http::Lane::kHeavy;
+  r.add("GET", "/api/health", sync([this](const Request&, const http::PathParams&) { return health(); }), kInline);
+  r.add("GET", "/api/version", sync([this](const Request&, const http::PathParams&) { return version(); }), kInline);
+  r.add("GET", "/api/controllers", sync([this](const Request&, const http::PathParams&) { return controllers(); }),
+        kInline);
+  r.add("GET", "/api/plant", sync([this](const Request&, const http::PathParams&) { return plant(); }), kInline);
+  r.add("GET", "/api/presets", sync([this](const Request&, const http::PathParams&) { return presets(); }), kInline);
+  r.add("GET", "/api/openapi.json", sync([this](const Request&, const http::PathParams&) { return openapi(); }),
+        kInline);
   r.add("POST", "/api/runs", sync([this](const Request& q, const http::PathParams&) { return create_run(q); }));
   r.add("GET", "/api/runs", sync([this](const Request& q, const http::PathParams&) { return list_runs(q); }));
   r.add("GET", "/api/runs/{id}", sync([this, id_of](const Request&, const http::PathParams& p) { return get_run(id_of(p)); }));
@@ -161,13 +174,13 @@ Api::Api(db::RunStore& store, runs::RunManager& runs, ApiOptions options)
         sync([this, id_of](const Request& q, const http::PathParams& p) { return events(id_of(p), q); }));
   r.add("GET", "/api/limits", sync([this](const Request&, const http::PathParams&) { return limits(); }));
   r.add("GET", "/api/runs/{id}/trace",
-        sync([this, id_of](const Request& q, const http::PathParams& p) { return trace(id_of(p), q); }));
+        sync([this, id_of](const Request& q, const http::PathParams& p) { return trace(id_of(p), q); }), kHeavy);
   r.add("GET", "/api/runs/{id}/stream", sync([](const Request&, const http::PathParams&) -> Response {
           auto res = Response::error(426, "this endpoint is a WebSocket: send an Upgrade: websocket request");
           res.headers.emplace_back("Upgrade", "websocket");
           return res;
-        }));
-  r.add("GET", "/api/compare", sync([this](const Request& q, const http::PathParams&) { return compare(q); }));
+        }), kInline);
+  r.add("GET", "/api/compare", sync([this](const Request& q, const http::PathParams&) { return compare(q); }), kHeavy);
   r.add("POST", "/api/suites/paper", sync([this](const Request& q, const http::PathParams&) { return create_suite(q); }));
   r.add("GET", "/api/suites/{id}", sync([this](const Request&, const http::PathParams& p) {
           return get_suite(parse_id(p.at("id"), "suite"));
@@ -209,6 +222,10 @@ bool Api::origin_allowed(const Request& req) const {
 }
 
 std::optional<Response> Api::check_host(const Request& req) const {
+  // RFC 9112 §3.2: a request with more than one Host field is a 400 (a proxy and we could
+  // disagree on which one counts).
+  if (req.host_headers > 1)
+    return Response::error(400, "more than one Host header (" + std::to_string(req.host_headers) + ")", "Host");
   if (req.host.empty()) {
     if (req.version < 11) return std::nullopt;  // HTTP/1.0 has no Host: not a browser
     return Response::error(400, "missing Host header (required by HTTP/1.1)");
@@ -241,6 +258,17 @@ std::optional<Response> Api::check_websocket(const Request& req, std::int64_t& r
     return Response::error(e.status(), e.what(), e.field());
   }
   return std::nullopt;
+}
+
+http::Lane Api::lane(const Request& req) const {
+  if (req.websocket) return http::Lane::kLight;  // check_websocket looks the run up
+  const bool api = req.path == "/api" || req.path.rfind("/api/", 0) == 0;
+  if (!api || req.method == "OPTIONS") return http::Lane::kInline;  // static files, preflight
+  const http::Route* route = nullptr;
+  http::PathParams params;
+  if (router_.match(req.method, req.path, route, params) != http::Router::Match::kFound)
+    return http::Lane::kInline;  // 404 / 405
+  return route->lane;
 }
 
 void Api::handle(const Request& req, http::Respond respond) const {
@@ -283,6 +311,16 @@ void Api::handle(const Request& req, http::Respond respond) const {
       r.headers.emplace_back("WWW-Authenticate", "Bearer");
       return answer(std::move(r));
     }
+  }
+  if ((req.method == "POST" || req.method == "PATCH" || req.method == "PUT") && !req.body.empty() &&
+      !is_json_media_type(req.content_type)) {
+    // JSON only: also what keeps an HTML form of another site from posting here (a form cannot
+    // send application/json without a CORS preflight).
+    return answer(Response::error(415,
+                                  "send the body as Content-Type: application/json (got " +
+                                      (req.content_type.empty() ? std::string("none") : "'" + req.content_type + "'") +
+                                      ")",
+                                  "Content-Type"));
   }
   router_.dispatch(req, std::move(answer));
 }

@@ -66,6 +66,9 @@ class Api {
   /// Answers one request (exactly one call of `respond`, maybe from another thread).
   void handle(const http::Request& req, http::Respond respond) const;
 
+  /// Where `req` should be handled (HttpSession posts kLight/kHeavy to its pools).
+  http::Lane lane(const http::Request& req) const;
+
   /// For a WebSocket upgrade of `req`: the refusal (401, 403, 404), or nullopt and the run id.
   std::optional<http::Response> check_websocket(const http::Request& req, std::int64_t& run_id) const;
 
@@ -87,6 +90,28 @@ class Api {
                               std::size_t end);
   /// Channel names a run records (stored, live, or from its controller's registry entry).
   std::vector<std::string> channel_names(const db::RunRow& row) const;
+
+  /// One of the `max_large_responses` slots for building a large answer (released on destruction).
+  class LargeSlot {
+   public:
+    LargeSlot() = default;
+    LargeSlot(const LargeSlot&) = delete;
+    LargeSlot& operator=(const LargeSlot&) = delete;
+    ~LargeSlot() {
+      if (count_) count_->fetch_sub(1);
+    }
+    /// Takes a slot (no-op when held); throws ApiError 503 when all are taken.
+    void take(std::atomic<int>& count, int max);
+    bool held() const noexcept { return count_ != nullptr; }
+
+   private:
+    std::atomic<int>* count_ = nullptr;
+  };
+
+  /// The large-answer rules for an answer that reads `read_values` and returns `out_values`
+  /// (samples x channels): 413 (ApiError) beyond max_response_values out; beyond
+  /// large_response_values read, takes `slot` (503 when all are taken).
+  void admit_answer(double read_values, double out_values, LargeSlot& slot) const;
 
  private:
   bool authorized(const http::Request& req, bool allow_query_token) const;
@@ -119,23 +144,6 @@ class Api {
   /// A finished run's trace or a running run's published samples, windowed.
   TraceTable window(const db::RunRow& row, const std::vector<std::string>& names, std::optional<double> from,
                     std::optional<double> to, const Admit& admit = {}) const;
-
-  /// One of the `max_large_responses` slots for building a large answer (released on destruction).
-  class LargeSlot {
-   public:
-    LargeSlot() = default;
-    LargeSlot(const LargeSlot&) = delete;
-    LargeSlot& operator=(const LargeSlot&) = delete;
-    ~LargeSlot() {
-      if (count_) count_->fetch_sub(1);
-    }
-    /// Takes a slot (no-op when held); throws ApiError 503 when all are taken.
-    void take(std::atomic<int>& count, int max);
-    bool held() const noexcept { return count_ != nullptr; }
-
-   private:
-    std::atomic<int>* count_ = nullptr;
-  };
 
   db::RunStore& store_;
   runs::RunManager& runs_;

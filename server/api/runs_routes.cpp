@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <set>
+#include <tuple>
 
 #include "api/api.hpp"
 #include "control/controller.hpp"
@@ -214,15 +215,50 @@ Json Api::detail(const db::RunRow& row, bool with_events) const {
 TraceTable Api::stored_trace(std::int64_t id, const std::vector<std::string>& names, std::optional<double> from,
                              std::optional<double> to, const Admit& admit) const {
   TraceTable table;
-  auto t = store_.load_channels(id, {"t"});
+  const auto info = store_.channels(id);
+  const auto ti = std::find_if(info.begin(), info.end(), [](const db::ChannelInfo& c) { return c.name == "t"; });
+  if (ti == info.end() || ti->samples <= 0) return table;
+  const std::int64_t n = ti->samples;
+  const std::size_t channels = names.size() + (names.empty() || names[0] != "t" ? 1 : 0);
+  // The size check comes before any column is read: the stored sample count and dt bound the
+  // rows of [from, to] (t_k = t_0 + k dt, t_0 read alone), so a refused answer reads nothing big.
+  std::int64_t lo = 0, hi = n;
+  if ((from || to) && ti->dt > 0) {
+    const auto first = store_.load_channels(id, {"t"}, 0, 1);
+    if (!first.empty() && !first[0].samples.empty() && std::isfinite(first[0].samples[0])) {
+      const double t0 = first[0].samples[0];
+      const auto clamp_row = [n](double k) {
+        return static_cast<std::int64_t>(std::clamp(k, 0.0, static_cast<double>(n)));
+      };
+      if (from) lo = clamp_row(std::floor((*from - t0) / ti->dt) - 1);
+      if (to) hi = clamp_row(std::ceil((*to - t0) / ti->dt) + 2);
+      if (hi < lo) hi = lo;
+    }
+  }
+  if (admit) admit(static_cast<std::size_t>(hi - lo), channels);
+  auto t = store_.load_channels(id, {"t"}, lo, hi);
   if (t.empty()) return table;
-  const auto [b, e] = time_window(t[0].samples, from, to);
-  if (admit) admit(e - b, names.size() + (names.empty() || names[0] != "t" ? 1 : 0));
+  const auto& tv = t[0].samples;
+  // Sample times that are not on the k dt grid (a recorded clock): the estimate may have cut
+  // the window short; then read the whole time column (already admitted: same upper bound).
+  const bool cut_short = (lo > 0 && from && !tv.empty() && tv.front() >= *from) ||
+                         (hi < n && to && !tv.empty() && tv.back() <= *to);
+  std::size_t b = 0, e = 0;
+  std::int64_t base = lo;
+  if (cut_short) {
+    t = store_.load_channels(id, {"t"});
+    base = 0;
+    std::tie(b, e) = time_window(t[0].samples, from, to);
+    if (admit) admit(e - b, channels);
+  } else {
+    std::tie(b, e) = time_window(tv, from, to);
+  }
+  const auto& tt = t[0].samples;
   table.names.push_back("t");
-  table.columns.emplace_back(t[0].samples.begin() + static_cast<std::ptrdiff_t>(b),
-                             t[0].samples.begin() + static_cast<std::ptrdiff_t>(e));
+  table.columns.emplace_back(tt.begin() + static_cast<std::ptrdiff_t>(b), tt.begin() + static_cast<std::ptrdiff_t>(e));
   std::vector<std::string> rest(names.begin() + (names.empty() || names[0] != "t" ? 0 : 1), names.end());
-  for (auto& c : store_.load_channels(id, rest, static_cast<std::int64_t>(b), static_cast<std::int64_t>(e))) {
+  const std::int64_t rb = base + static_cast<std::int64_t>(b), re = base + static_cast<std::int64_t>(e);
+  for (auto& c : store_.load_channels(id, rest, rb, re)) {
     table.names.push_back(c.name);
     table.columns.push_back(std::move(c.samples));
   }
@@ -270,17 +306,6 @@ TraceTable Api::window(const db::RunRow& row, const std::vector<std::string>& na
   return live_rows(*live, names, b, e);
 }
 
-void Api::LargeSlot::take(std::atomic<int>& count, int max) {
-  if (count_) return;
-  if (count.fetch_add(1) >= max) {
-    count.fetch_sub(1);
-    throw ApiError(503, "the server is building " + std::to_string(max) +
-                            " large trace answers already: retry shortly, or ask for less (from/to, channels, "
-                            "max_points)");
-  }
-  count_ = &count;
-}
-
 namespace {
 
 // Rows that decimation to `max_points` keeps at most (API.md "Decimation").
@@ -299,6 +324,23 @@ std::string too_large(double values, double cap) {
 }
 
 }  // namespace
+
+void Api::admit_answer(double read_values, double out_values, LargeSlot& slot) const {
+  if (out_values > options_.max_response_values) throw ApiError(413, too_large(out_values, options_.max_response_values));
+  if (read_values > options_.large_response_values) slot.take(large_responses_, options_.max_large_responses);
+}
+
+void Api::LargeSlot::take(std::atomic<int>& count, int max) {
+  if (count_) return;
+  if (count.fetch_add(1) >= max) {
+    count.fetch_sub(1);
+    throw ApiError(503, "the server is building " + std::to_string(max) +
+                            " large trace answers already: retry shortly, or ask for less (from/to, channels, "
+                            "max_points)");
+  }
+  count_ = &count;
+}
+
 
 // ---- handlers ---------------------------------------------------------------------------------
 
@@ -424,10 +466,8 @@ Response Api::trace(std::int64_t id, const Request& req) const {
   const auto max_points = query_int(req, "max_points", 2, 100'000'000);
   LargeSlot slot;  // held until the answer is built
   const Admit admit = [&](std::size_t rows, std::size_t channels) {
-    const double out = static_cast<double>(kept_rows(rows, channels, max_points)) * static_cast<double>(channels);
-    if (out > options_.max_response_values) throw ApiError(413, too_large(out, options_.max_response_values));
-    if (static_cast<double>(rows) * static_cast<double>(channels) > options_.large_response_values)
-      slot.take(large_responses_, options_.max_large_responses);
+    admit_answer(static_cast<double>(rows) * static_cast<double>(channels),
+                 static_cast<double>(kept_rows(rows, channels, max_points)) * static_cast<double>(channels), slot);
   };
   TraceTable table = window(*row, names, from, to, admit);
   if (max_points) decimate(table, static_cast<std::size_t>(*max_points));

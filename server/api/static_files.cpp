@@ -1,6 +1,8 @@
 #include "api/static_files.hpp"
 
+#include <algorithm>
 #include <filesystem>
+#include <iterator>
 #include <fstream>
 #include <sstream>
 
@@ -42,6 +44,16 @@ http::Response StaticFiles::serve(const std::string& path) const {
     if (seg.empty() || seg[0] == '.') return not_found();  // "", ".", "..", ".git", ...
     i = j + 1;
   }
+  // The web root is also the source folder (web/CMakeLists.txt, package.json, node_modules/):
+  // serve only what the dashboard is made of.
+  const std::string first = rel.substr(0, rel.find('/'));
+  const bool is_dir = rel.find('/') != std::string::npos;
+  static const char* const kFiles[] = {"index.html", "favicon.svg"};
+  static const char* const kDirs[] = {"css", "js", "vendor", "docs"};
+  const auto listed = [&first](const auto& names) {
+    return std::find(std::begin(names), std::end(names), first) != std::end(names);
+  };
+  if (is_dir ? !listed(kDirs) : !listed(kFiles)) return not_found();
   std::error_code ec;
   const fs::path root = fs::canonical(root_, ec);
   if (ec) return http::Response::error(404, "the web UI is not there (no directory '" + root_ + "')");

@@ -1,6 +1,9 @@
 #pragma once
-// Static files of the web UI, served from one root directory only: "/" is index.html; any path
-// that is not a plain file under the root (.., hidden names, symlinks that lead out) is a 404.
+// Static files of the web UI, served from one root directory only: "/" is index.html; only the
+// dashboard's assets (index.html, favicon.svg, css/, js/, vendor/, docs/) are served, so the
+// build files next to them (CMakeLists.txt, package.json, node_modules/) are not; any other
+// path, and any that is not a plain file under the root (.., hidden names, symlinks that lead
+// out) is a 404.
 #include <optional>
 #include <string>
 

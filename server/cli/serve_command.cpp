@@ -1,9 +1,12 @@
 // pealab serve: the lab server (REST + WebSocket + static web UI) over the run store.
 #include <cerrno>
 #include <csignal>
+#include <cstdio>
 #include <cstring>
 #include <fcntl.h>
 #include <sys/file.h>
+#include <sys/random.h>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <filesystem>
 #include <fstream>
@@ -38,6 +41,9 @@ struct ServeOptions {
   std::size_t max_body = 1 << 20;
   std::size_t max_queue = 256;
   std::size_t max_connections = 256;
+  std::size_t max_connections_per_ip = 32;
+  double ws_budget_mb = 64;
+  bool generate_token = false;
   double max_values = 40e6;
   double max_response_values = 10e6;
   double max_work = 2e7;
@@ -114,6 +120,65 @@ bool lock_database_file(const std::string& db, std::string& error) {
   return true;
 }
 
+// A token file others can read is a token others know: refuse it (as ssh refuses such keys).
+bool private_file(const std::string& path, std::string& error) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return true;  // the read below reports a missing file
+  if ((st.st_mode & 077) != 0) {
+    char mode[8];
+    std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
+    error = "the token file '" + path + "' is readable or writable by other users (mode " + mode +
+            "): run `chmod 600 " + path + "`";
+    return false;
+  }
+  return true;
+}
+
+// --generate-token: on first start (no file yet), 32 random bytes as 64 hex digits, written
+// with mode 0600 (O_EXCL: never overwrites), and shown once on stdout, as notebook servers do.
+bool generate_token_file(const std::string& path, std::string& error) {
+  if (std::filesystem::exists(path)) return true;  // keep the token of earlier starts
+  unsigned char raw[32];
+  std::size_t got = 0;
+  while (got < sizeof raw) {
+    const auto n = ::getrandom(raw + got, sizeof raw - got, 0);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      error = std::string("cannot generate a token: getrandom: ") + std::strerror(errno);
+      return false;
+    }
+    got += static_cast<std::size_t>(n);
+  }
+  std::string token;
+  static const char* hex = "0123456789abcdef";
+  for (unsigned char c : raw) {
+    token.push_back(hex[c >> 4]);
+    token.push_back(hex[c & 15]);
+  }
+  std::error_code ec;
+  if (const auto dir = std::filesystem::path(path).parent_path(); !dir.empty())
+    std::filesystem::create_directories(dir, ec);
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
+  if (fd < 0) {
+    if (errno == EEXIST) return true;  // another start made it meanwhile
+    error = "cannot create the token file '" + path + "': " + std::strerror(errno);
+    return false;
+  }
+  const std::string line = token + "\n";
+  const bool ok = ::write(fd, line.data(), line.size()) == static_cast<ssize_t>(line.size()) && ::fsync(fd) == 0;
+  ::close(fd);
+  if (!ok) {
+    error = "cannot write the token file '" + path + "'";
+    std::filesystem::remove(path, ec);
+    return false;
+  }
+  std::cout << "pealab serve: generated an access token in " << path << " (mode 0600; shown only this once):\n"
+            << "    " << token << "\n"
+            << "  send it as Authorization: Bearer <token>, or paste it into the dashboard's token prompt"
+            << std::endl;
+  return true;
+}
+
 int serve(const ServeOptions& o) {
   // Signals are taken by sigwait() in this thread: block them before any thread starts.
   sigset_t signals;
@@ -140,7 +205,22 @@ int serve(const ServeOptions& o) {
     return kExitBadInput;
   }
   std::string token;
+  if (o.generate_token && o.token_file.empty()) {
+    std::cerr << "pealab serve: --generate-token needs --token-file PATH (where to keep the token)\n";
+    return kExitBadInput;
+  }
+  if (o.generate_token) {
+    std::string error;
+    if (!generate_token_file(o.token_file, error)) {
+      std::cerr << "pealab serve: " << error << "\n";
+      return kExitBadInput;
+    }
+  }
   if (!o.token_file.empty()) {
+    if (std::string error; !private_file(o.token_file, error)) {
+      std::cerr << "pealab serve: " << error << "\n";
+      return kExitBadInput;
+    }
     std::ifstream in(o.token_file);
     if (!in) {
       std::cerr << "pealab serve: cannot read the token file '" << o.token_file << "'\n";
@@ -168,7 +248,9 @@ int serve(const ServeOptions& o) {
       return kExitBadInput;
     }
     db::RunStore::Options so;
-    so.readers = std::max(2, o.threads);
+    const http::PoolSizes pools;
+    // Every pool thread and network thread may read at once.
+    so.readers = std::max(2, o.threads) + pools.light_threads + pools.heavy_threads;
     so.version = PEALAB_VERSION;
     so.max_events = o.max_events;
     db::RunStore store(o.db, so);
@@ -205,7 +287,9 @@ int serve(const ServeOptions& o) {
     http::SessionLimits limits;
     limits.max_body = o.max_body;
     limits.max_connections = o.max_connections;
-    http::Server server(api, limits, log, o.threads);
+    limits.max_connections_per_ip = o.max_connections_per_ip;
+    limits.ws_budget_bytes = static_cast<std::size_t>(o.ws_budget_mb * 1024 * 1024);
+    http::Server server(api, limits, log, o.threads, pools);
     const auto ep = server.listen(addr.to_string(), port);
     server.start();
     const std::string url = "http://" + (addr.is_v6() ? "[" + ep.address().to_string() + "]" : ep.address().to_string()) +
@@ -243,8 +327,8 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--workers", o->workers, "runs executing at once")->capture_default_str()->check(CLI::Range(1, 256));
   cmd->add_option("--threads", o->threads, "HTTP/WebSocket I/O threads")->capture_default_str()->check(CLI::Range(1, 256));
   cmd->add_option("--token-file", o->token_file,
-                  "file holding the access token; then POST/PATCH/DELETE and WebSockets need Authorization: Bearer <token>. "
-                  "Required to listen beyond loopback");
+                  "file holding the access token (mode 0600: refused when others can read it); then POST/PATCH/DELETE "
+                  "and WebSockets need Authorization: Bearer <token>. Required to listen beyond loopback");
   cmd->add_option("--allow-origin", o->allow_origins,
                   "extra browser origin allowed for WebSockets and mutating requests, e.g. http://localhost:5173 (repeatable)");
   cmd->add_option("--allow-host", o->allow_hosts,
@@ -255,6 +339,18 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--max-body", o->max_body, "largest request body in bytes (413 beyond)")->capture_default_str();
   cmd->add_option("--max-queue", o->max_queue, "queued runs before POST /api/runs answers 503")->capture_default_str();
   cmd->add_option("--max-connections", o->max_connections, "open connections before new ones get 503")->capture_default_str();
+  cmd->add_option("--max-connections-per-ip", o->max_connections_per_ip,
+                  "open connections from one client address before its new ones get 503")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 20));
+  cmd->add_option("--ws-budget-mb", o->ws_budget_mb,
+                  "MiB of WebSocket messages held for all viewers together; beyond, frames drop and the slowest "
+                  "viewer is closed")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 65536.0));
+  cmd->add_flag("--generate-token", o->generate_token,
+                "with --token-file: when the file does not exist, create it (mode 0600) with a random token and "
+                "print the token once");
   cmd->add_option("--max-values", o->max_values, "largest samples x channels of one run (8 bytes each)")->capture_default_str();
   cmd->add_option("--max-response-values", o->max_response_values,
                   "largest samples x channels of one trace or compare answer (413 beyond: narrow from/to, pick channels "

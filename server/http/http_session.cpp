@@ -7,6 +7,7 @@
 #include "api/api.hpp"
 #include "http/fail.hpp"
 #include "http/websocket_session.hpp"
+#include "http/work_pool.hpp"
 
 namespace pealab::http {
 
@@ -29,6 +30,14 @@ std::string header(const bhttp::request_header<>& h, bhttp::field f) {
   auto it = h.find(f);
   return it == h.end() ? std::string() : std::string(it->value());
 }
+
+// A full pool: 503 at once, never an unbounded queue.
+Response busy(const WorkPool& pool) {
+  auto r = Response::error(503, "the server is busy (" + std::to_string(pool.max_pending()) + " " + pool.name() +
+                                    " requests in progress): retry shortly");
+  r.headers.emplace_back("Retry-After", "1");
+  return r;
+}
 }  // namespace
 
 HttpSession::HttpSession(net::ip::tcp::socket&& socket, std::shared_ptr<ServerContext> ctx, ConnectionSlot slot)
@@ -42,32 +51,86 @@ void HttpSession::do_read() {
   parser_.emplace();
   parser_->header_limit(static_cast<std::uint32_t>(ctx_->limits.max_header));
   parser_->body_limit(ctx_->limits.max_body);
-  stream_.expires_after(ctx_->limits.read_timeout);
-  bhttp::async_read_header(stream_, buffer_, *parser_,
-                           beast::bind_front_handler(&HttpSession::on_header, shared_from_this()));
+  header_deadline_ = std::chrono::steady_clock::now() + ctx_->limits.read_timeout;
+  header_bytes_ = false;
+  if (buffer_.size() > 0) return parse_header();  // a pipelined request is already here
+  read_header_some();
 }
 
-void HttpSession::on_header(beast::error_code ec, std::size_t) {
-  if (ec == bhttp::error::end_of_stream) return do_close();
-  started_ = std::chrono::steady_clock::now();
-  if (ec == bhttp::error::body_limit || ec == bhttp::error::header_limit) {
-    method_ = "?";
-    target_ = "?";
-    return send(Response::error(ec == bhttp::error::body_limit ? 413 : 431,
-                                ec == bhttp::error::body_limit
-                                    ? "request body larger than " + std::to_string(ctx_->limits.max_body) + " bytes"
-                                    : "request header too large"),
-                false, false);
+// The header is read piece by piece (what bhttp::async_read_header does inside) so each read
+// gets the short progress timeout, bounded by what is left of the whole-header limit.
+void HttpSession::read_header_some() {
+  const auto now = std::chrono::steady_clock::now();
+  if (now >= header_deadline_) return do_close();
+  const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(header_deadline_ - now);
+  stream_.expires_after(std::min(left, ctx_->limits.header_progress_timeout));
+  stream_.async_read_some(buffer_.prepare(8192),
+                          beast::bind_front_handler(&HttpSession::on_header_some, shared_from_this()));
+}
+
+void HttpSession::on_header_some(beast::error_code ec, std::size_t bytes) {
+  if (ec == beast::error::timeout) {
+    if (header_bytes_)
+      ctx_->log->info("http refused=header-timeout (no header progress for {} ms)",
+                      ctx_->limits.header_progress_timeout.count());
+    return do_close();  // idle keep-alive or a stalled header: nothing worth answering
   }
+  if (ec == net::error::eof) return do_close();
   if (ec) return fail(*ctx_->log, ec, "read header");
+  buffer_.commit(bytes);
+  if (bytes > 0) header_bytes_ = true;
+  parse_header();
+}
+
+void HttpSession::parse_header() {
+  beast::error_code ec;
+  while (buffer_.size() > 0 && !parser_->is_header_done()) {
+    const std::size_t used = parser_->put(buffer_.data(), ec);
+    buffer_.consume(used);
+    if (ec == bhttp::error::need_more) {
+      ec = {};
+      break;
+    }
+    if (ec || used == 0) break;
+  }
+  if (ec || parser_->is_header_done()) return on_header(ec);
+  read_header_some();
+}
+
+void HttpSession::refuse(unsigned status, const std::string& message, const std::string& field) {
+  if (method_.empty()) method_ = "?";
+  if (target_.empty()) target_ = "?";
+  send(Response::error(status, message, field), false, false);
+}
+
+void HttpSession::on_header(beast::error_code ec) {
+  started_ = std::chrono::steady_clock::now();
+  method_.clear();
+  target_.clear();
+  if (ec == bhttp::error::body_limit || ec == bhttp::error::header_limit) {
+    return refuse(ec == bhttp::error::body_limit ? 413 : 431,
+                  ec == bhttp::error::body_limit
+                      ? "request body larger than " + std::to_string(ctx_->limits.max_body) + " bytes"
+                      : "request header too large");
+  }
+  // Beast stops at a malformed header (bad method, conflicting Content-Length and
+  // Transfer-Encoding, two different Content-Lengths): say why instead of dropping the line.
+  if (ec) return refuse(400, "malformed request header: " + ec.message());
   const auto& h = parser_->get();
   method_ = std::string(h.method_string());
   target_ = redact(std::string(h.target()));
   version_ = h.version();
+  // Request smuggling: a proxy in front of us may frame the body by the other header. Beast
+  // accepts two equal Content-Lengths and a non-chunked Transfer-Encoding before one; refuse all.
+  const auto cl = h.count(bhttp::field::content_length), te = h.count(bhttp::field::transfer_encoding);
+  if (cl > 1) return refuse(400, "more than one Content-Length header", "Content-Length");
+  if (cl > 0 && te > 0)
+    return refuse(400, "both Content-Length and Transfer-Encoding: send one", "Transfer-Encoding");
+  if (te > 1 || (te == 1 && !beast::iequals(header(h, bhttp::field::transfer_encoding), "chunked")))
+    return refuse(400, "only Transfer-Encoding: chunked is supported", "Transfer-Encoding");
   if (const auto len = parser_->content_length(); len && *len > ctx_->limits.max_body)
-    return send(Response::error(413, "request body of " + std::to_string(*len) + " bytes is larger than the limit of " +
-                                         std::to_string(ctx_->limits.max_body) + " bytes"),
-                false, false);
+    return refuse(413, "request body of " + std::to_string(*len) + " bytes is larger than the limit of " +
+                           std::to_string(ctx_->limits.max_body) + " bytes");
   if (beast::iequals(header(h, bhttp::field::expect), "100-continue")) {
     // curl sends this for bodies over 1 KiB and would otherwise wait a second for us.
     auto cont = std::make_shared<bhttp::response<bhttp::empty_body>>(bhttp::status::continue_, h.version());
@@ -100,6 +163,7 @@ void HttpSession::handle(BeastRequest breq) {
   req.target = std::string(breq.target());
   req.authorization = header(breq, bhttp::field::authorization);
   req.host = header(breq, bhttp::field::host);
+  req.host_headers = static_cast<unsigned>(breq.count(bhttp::field::host));
   req.version = breq.version();
   req.content_type = header(breq, bhttp::field::content_type);
   req.has_origin = breq.find(bhttp::field::origin) != breq.end();
@@ -109,24 +173,51 @@ void HttpSession::handle(BeastRequest breq) {
     return send(Response::error(400, "malformed request target"), false, false);
   const bool keep_alive = breq.keep_alive();
   const bool head = breq.method() == bhttp::verb::head;
+  const api::Api& api = ctx_->api;
+  const Lane lane = api.lane(req);
+  WorkPool* pool = lane == Lane::kHeavy ? ctx_->heavy : lane == Lane::kLight ? ctx_->light : nullptr;
 
   if (req.websocket) {
-    std::int64_t run_id = 0;
-    if (auto refusal = ctx_->api.check_websocket(req, run_id)) return send(std::move(*refusal), false, false);
-    ctx_->log->info("http method=GET path={} status=101 bytes=0 ms={:.2f}", req.path,
-                    std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started_).count());
-    std::make_shared<WebSocketSession>(stream_.release_socket(), ctx_, std::move(slot_), run_id, req.query)
-        ->run(std::move(breq));
+    auto shared_req = std::make_shared<BeastRequest>(std::move(breq));
+    auto check = [self = shared_from_this(), req, shared_req] {
+      std::int64_t run_id = 0;
+      std::optional<Response> refusal;
+      try {
+        refusal = self->ctx_->api.check_websocket(req, run_id);
+      } catch (const std::exception& e) {
+        refusal = Response::error(500, std::string("internal error: ") + e.what());
+      }
+      net::post(self->stream_.get_executor(), [self, req, shared_req, run_id, refusal = std::move(refusal)]() mutable {
+        if (refusal) return self->send(std::move(*refusal), false, false);
+        self->ctx_->log->info(
+            "http method=GET path={} status=101 bytes=0 ms={:.2f}", req.path,
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - self->started_).count());
+        std::make_shared<WebSocketSession>(self->stream_.release_socket(), self->ctx_, std::move(self->slot_), run_id,
+                                           req.query)
+            ->run(std::move(*shared_req));
+      });
+    };
+    if (!pool) return check();
+    if (!pool->post(std::move(check))) return send(busy(*pool), false, false);
     return;
   }
   req.body = std::move(breq.body());
-  // The Api may answer from another thread (live tuning answers after the worker applied it):
-  // come back to this session's strand to write.
-  ctx_->api.handle(req, [self = shared_from_this(), keep_alive, head](Response res) {
+  // The answer may come from another thread (a pool, or the worker that applied a live tuning
+  // change): come back to this session's strand to write.
+  auto respond = [self = shared_from_this(), keep_alive, head](Response res) {
     net::post(self->stream_.get_executor(), [self, res = std::move(res), keep_alive, head]() mutable {
       self->send(std::move(res), keep_alive, head);
     });
-  });
+  };
+  if (!pool) return api.handle(req, std::move(respond));
+  auto job = [self = shared_from_this(), req = std::move(req), respond]() mutable {
+    try {
+      self->ctx_->api.handle(req, respond);
+    } catch (const std::exception& e) {
+      respond(Response::error(500, std::string("internal error: ") + e.what()));
+    }
+  };
+  if (!pool->post(std::move(job))) return send(busy(*pool), keep_alive, head);
 }
 
 void HttpSession::send(Response res, bool keep_alive, bool head) {

@@ -3,7 +3,10 @@
 // oversized Content-Length are answered before the body), converts it to an http::Request, asks
 // the Api, writes the answer, logs one line, and repeats while keep-alive. A WebSocket upgrade
 // is checked by the Api and handed to a WebSocketSession. Every read and write has a timeout;
-// the body has a size limit (413).
+// the header must also make progress (a few seconds without a byte ends the connection: a
+// slowloris client cannot hold a slot for the whole header timeout); the body has a size limit
+// (413). Handlers that touch the database run on the server's work pools (Api::lane), never on
+// this network thread; their answer is posted back to the session's strand.
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
@@ -26,7 +29,11 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   using BeastRequest = boost::beast::http::request<boost::beast::http::string_body>;
 
   void do_read();
-  void on_header(boost::beast::error_code ec, std::size_t bytes);
+  void read_header_some();
+  void on_header_some(boost::beast::error_code ec, std::size_t bytes);
+  void parse_header();
+  void on_header(boost::beast::error_code ec);
+  void refuse(unsigned status, const std::string& message, const std::string& field = "");
   void read_body();
   void on_read(boost::beast::error_code ec, std::size_t bytes);
   void handle(BeastRequest req);
@@ -43,6 +50,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   std::shared_ptr<void> out_;  // the response being written
   std::shared_ptr<std::array<char, 16384>> drain_;
   std::size_t drained_ = 0;
+  std::chrono::steady_clock::time_point header_deadline_;  // the whole-header limit
+  bool header_bytes_ = false;  // a byte of this request arrived
   // For the request log line.
   std::chrono::steady_clock::time_point started_;
   std::string method_, target_;

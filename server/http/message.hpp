@@ -19,6 +19,7 @@ struct Request {
   // Headers the API looks at (empty when absent).
   std::string authorization, origin, host, content_type;
   bool has_origin = false;
+  unsigned host_headers = 1;  ///< how many Host fields the request had (more than one: 400)
   unsigned version = 11;   ///< HTTP version x 10 (10: HTTP/1.0, 11: HTTP/1.1)
   bool websocket = false;  ///< an Upgrade: websocket request
 };

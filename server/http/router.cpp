@@ -37,8 +37,8 @@ bool match_pattern(std::string_view pattern, std::string_view path, PathParams& 
 }
 }  // namespace
 
-void Router::add(std::string method, std::string pattern, Handler handler) {
-  routes_.push_back({std::move(method), std::move(pattern), std::move(handler)});
+void Router::add(std::string method, std::string pattern, Handler handler, Lane lane) {
+  routes_.push_back({std::move(method), std::move(pattern), std::move(handler), lane});
 }
 
 Router::Match Router::match(const std::string& method, const std::string& path, const Route*& route,

@@ -13,15 +13,21 @@ namespace pealab::http {
 using PathParams = std::map<std::string, std::string>;
 using Handler = std::function<void(const Request&, const PathParams&, Respond)>;
 
+/// Where a request's handler runs (HttpSession): inline on the network thread (cheap, no
+/// database: health, schemas, static files), on the small-work pool (database reads and
+/// writes of one run), or on the large-answer pool (traces, comparisons).
+enum class Lane { kInline, kLight, kHeavy };
+
 struct Route {
   std::string method;
   std::string pattern;
   Handler handler;
+  Lane lane = Lane::kLight;
 };
 
 class Router {
  public:
-  void add(std::string method, std::string pattern, Handler handler);
+  void add(std::string method, std::string pattern, Handler handler, Lane lane = Lane::kLight);
 
   enum class Match { kFound, kNoPath, kNoMethod };
   /// Finds the route of a request; fills `params` when found. kNoMethod lists allowed methods.

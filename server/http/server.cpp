@@ -3,13 +3,21 @@
 #include <boost/asio/ip/address.hpp>
 
 #include "http/listener.hpp"
+#include "http/work_pool.hpp"
 
 namespace pealab::http {
 
-Server::Server(const api::Api& api, SessionLimits limits, std::shared_ptr<spdlog::logger> log, int threads)
+Server::Server(const api::Api& api, SessionLimits limits, std::shared_ptr<spdlog::logger> log, int threads,
+               PoolSizes pools)
     : ioc_(std::max(1, threads)),
       ctx_(std::make_shared<ServerContext>(api, limits, std::move(log))),
-      threads_(std::max(1, threads)) {}
+      light_(std::make_unique<WorkPool>("database", pools.light_threads, pools.light_queue)),
+      // Large answers are CPU work: a lower priority keeps the network threads answering.
+      heavy_(std::make_unique<WorkPool>("large-answer", pools.heavy_threads, pools.heavy_queue, 5)),
+      threads_(std::max(1, threads)) {
+  ctx_->light = light_.get();
+  ctx_->heavy = heavy_.get();
+}
 
 Server::~Server() { stop(); }
 
@@ -29,6 +37,8 @@ void Server::stop_accepting() {
 }
 
 void Server::stop() {
+  light_->join();
+  heavy_->join();
   ioc_.stop();
   for (auto& t : pool_)
     if (t.joinable() && t.get_id() != std::this_thread::get_id()) t.join();

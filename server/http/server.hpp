@@ -1,6 +1,7 @@
 #pragma once
-// The network side of `pealab serve`: an io_context run by a few threads, one Listener, and the
-// sessions it spawns. Start, then stop from any thread.
+// The network side of `pealab serve`: an io_context run by a few threads, one Listener, the
+// sessions it spawns, and the two work pools their handlers run on (small database work; large
+// answers). Start, then stop from any thread.
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <memory>
@@ -13,10 +14,20 @@
 namespace pealab::http {
 
 class Listener;
+class WorkPool;
+
+/// Threads and queue bounds of the work pools (a full pool answers 503 + Retry-After).
+struct PoolSizes {
+  int light_threads = 4;           ///< database work of one request: POST, PATCH, DELETE, GET of runs
+  std::size_t light_queue = 64;    ///< its jobs queued or running
+  int heavy_threads = 2;           ///< traces, comparisons, stored WebSocket replays
+  std::size_t heavy_queue = 16;
+};
 
 class Server {
  public:
-  Server(const api::Api& api, SessionLimits limits, std::shared_ptr<spdlog::logger> log, int threads);
+  Server(const api::Api& api, SessionLimits limits, std::shared_ptr<spdlog::logger> log, int threads,
+         PoolSizes pools = {});
   ~Server();
 
   /// Binds and listens (throws on failure); returns the bound endpoint (port 0 picks one).
@@ -25,13 +36,14 @@ class Server {
   void start();
   /// Stops accepting new connections; open ones go on.
   void stop_accepting();
-  /// Stops everything and joins the threads.
+  /// Stops everything and joins the threads (the pools finish their queued jobs first).
   void stop();
   boost::asio::io_context& io() noexcept { return ioc_; }
 
  private:
   boost::asio::io_context ioc_;
   std::shared_ptr<ServerContext> ctx_;
+  std::unique_ptr<WorkPool> light_, heavy_;
   std::shared_ptr<Listener> listener_;
   int threads_;
   std::vector<std::thread> pool_;

@@ -49,6 +49,9 @@ class ApiTest : public ::testing::Test {
     req.target = target;
     EXPECT_TRUE(http::parse_target(target, req.path, req.query));
     req.body = body;
+    // JSON unless the test says otherwise (an absent Content-Type is spelled "").
+    req.content_type = headers.count("Content-Type") ? headers["Content-Type"] : (body.empty() ? "" : "application/json");
+    if (headers.count("Host-Count")) req.host_headers = static_cast<unsigned>(std::stoi(headers["Host-Count"]));
     req.host = headers.count("Host") ? headers["Host"] : "127.0.0.1:8080";
     if (headers.count("Version")) req.version = static_cast<unsigned>(std::stoi(headers["Version"]));
     if (headers.count("Authorization")) req.authorization = headers["Authorization"];
@@ -315,6 +318,30 @@ TEST_F(ApiTest, TokenAndOriginGuardMutatingRequests) {
   EXPECT_EQ(ws("/api/runs/1/stream?token=" + std::string(kToken), "http://127.0.0.1:8080", ""), 101u);
   EXPECT_EQ(ws("/api/runs/999/stream?token=" + std::string(kToken), "", ""), 404u);
   EXPECT_EQ(ws("/api/runs/1/trace?token=" + std::string(kToken), "", ""), 404u);
+}
+
+TEST_F(ApiTest, BodiesMustBeJsonAndHostSingle) {
+  const std::string body = R"({"duration": 0.1, "settle": 0.0})";
+  for (const char* type : {"", "text/plain", "application/x-www-form-urlencoded", "application/jsonp"}) {
+    auto r = call("POST", "/api/runs", body, {{"Content-Type", type}});
+    EXPECT_EQ(r.status, 415u) << type;
+    EXPECT_EQ(json_of(r)["field"], "Content-Type");
+  }
+  EXPECT_EQ(call("POST", "/api/runs", body, {{"Content-Type", "application/json; charset=UTF-8"}}).status, 201u);
+  EXPECT_EQ(call("PATCH", "/api/runs/1/params", R"({"k": 1})", {{"Content-Type", "text/plain"}}).status, 415u);
+  auto r = call("GET", "/api/health", "", {{"Host-Count", "2"}});
+  EXPECT_EQ(r.status, 400u);
+  EXPECT_EQ(json_of(r)["field"], "Host");
+  // Lanes: answers from memory inline, traces on the large-answer pool, the rest on the database pool.
+  http::Request q;
+  q.path = "/api/health";
+  EXPECT_EQ(api_->lane(q), http::Lane::kInline);
+  q.path = "/api/runs/1/trace";
+  EXPECT_EQ(api_->lane(q), http::Lane::kHeavy);
+  q.path = "/api/runs/1";
+  EXPECT_EQ(api_->lane(q), http::Lane::kLight);
+  q.path = "/index.html";
+  EXPECT_EQ(api_->lane(q), http::Lane::kInline);
 }
 
 TEST_F(ApiTest, HostHeaderMustNameThisServer) {

@@ -48,6 +48,21 @@ TEST_F(StaticFilesTest, NothingOutsideTheRoot) {
     EXPECT_EQ(files.serve(p).status, 404u) << p;
 }
 
+TEST_F(StaticFilesTest, OnlyTheDashboardsAssets) {
+  // The web root is the source folder: its build files exist but are not served.
+  write(base_ / "web" / "CMakeLists.txt", "add_custom_target()");
+  write(base_ / "web" / "package.json", "{}");
+  fs::create_directories(base_ / "web" / "node_modules" / "uplot");
+  write(base_ / "web" / "node_modules" / "uplot" / "package.json", "{}");
+  fs::create_directories(base_ / "web" / "vendor");
+  write(base_ / "web" / "vendor" / "uPlot.esm.js", "export default 1");
+  StaticFiles files((base_ / "web").string());
+  for (const char* p : {"/CMakeLists.txt", "/package.json", "/node_modules/uplot/package.json", "/vendor.cmake"})
+    EXPECT_EQ(files.serve(p).status, 404u) << p;
+  EXPECT_EQ(files.serve("/vendor/uPlot.esm.js").status, 200u);
+  EXPECT_EQ(files.serve("/index.html").status, 200u);
+}
+
 TEST_F(StaticFilesTest, MissingRootIs404) {
   StaticFiles files((base_ / "nope").string());
   EXPECT_EQ(files.serve("/").status, 404u);

@@ -52,8 +52,10 @@ class Server:
             cmd += ["--web-root", WEB_ROOT]
         if self.token:
             tf = os.path.join(self.dir, "token")
-            with open(tf, "w") as f:
+            fd = os.open(tf, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)  # others may not read it
+            with os.fdopen(fd, "w") as f:
                 f.write(self.token + "\n")
+            os.chmod(tf, 0o600)
             cmd += ["--token-file", tf]
         return cmd + self.args + self.extra
 
@@ -178,10 +180,12 @@ class WebSocketError(Exception):
 class WebSocket:
     """A minimal blocking RFC 6455 client: text frames, close, ping/pong."""
 
-    def __init__(self, host, port, path, headers=None, rcvbuf=None):
+    def __init__(self, host, port, path, headers=None, rcvbuf=None, source=None):
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         if rcvbuf:
             self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
+        if source:  # a loopback address of its own (127.x.y.z), e.g. to stay under per-address limits
+            self.sock.bind((source, 0))
         self.sock.settimeout(30)
         self.sock.connect((host, port))
         key = base64.b64encode(os.urandom(16)).decode()
