@@ -250,17 +250,19 @@ class ResponseLimits(unittest.TestCase):
 
     def test_large_answers_are_built_two_at_a_time(self):
         import threading
-        with harness.Server(extra=["--threads", "12"]) as s:
+        # Two large-answer threads build them; up to 16 wait in that pool's queue, more get 503.
+        n = 24
+        with harness.Server() as s:
             st, r = s.post("/api/runs", experiment(40.0))  # 200k rows x 8 channels: 1.6M values read per answer
             rid = s.wait_status(r["id"], timeout=60)["id"]
             results = []
-            go = threading.Barrier(12)
+            go = threading.Barrier(n)
 
             def fetch():
                 go.wait()
                 results.append(s.request("GET", f"/api/runs/{rid}/trace?max_points=1000", raw=True))
 
-            threads = [threading.Thread(target=fetch) for _ in range(12)]
+            threads = [threading.Thread(target=fetch) for _ in range(n)]
             for t in threads:
                 t.start()
             for t in threads:

@@ -63,13 +63,14 @@ class RequestFraming(unittest.TestCase):
             "two equal CL": f"Content-Length: {len(body)}\r\nContent-Length: {len(body)}\r\n",
             "two different CL": f"Content-Length: {len(body)}\r\nContent-Length: 3\r\n",
         }
+        st, before = self.s.get("/api/runs")
         for name, headers in cases.items():
             st, out = raw(self.s.port, f"POST /api/runs HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
                                        f"{headers}\r\n{body}")
             self.assertEqual(st, 400, f"{name}: {out!r}")
         # And nothing was created by any of them.
         st, runs = self.s.get("/api/runs")
-        self.assertEqual(runs["total"], 0)
+        self.assertEqual(runs["total"], before["total"])
 
     def test_body_must_be_json(self):
         body = json.dumps(experiment(0.1))
@@ -141,11 +142,14 @@ class TokenFile(unittest.TestCase):
         tf = os.path.join(d, "sub", "token")
         s = harness.Server(extra=["--token-file", tf, "--generate-token"])
         s.start()
+        s.log.flush()
         try:
-            token = open(tf).read().strip()
+            with open(tf) as f:
+                token = f.read().strip()
             self.assertRegex(token, r"^[0-9a-f]{64}$")
             self.assertEqual(stat.S_IMODE(os.stat(tf).st_mode), 0o600)
-            self.assertIn(token, open(s.log_path).read(), "printed once at the first start")
+            with open(s.log_path) as f:
+                self.assertIn(token, f.read(), "printed once at the first start")
             st, _ = s.post("/api/runs", experiment(0.1), auth=False)
             self.assertEqual(st, 401)
             st, _ = s.request("POST", "/api/runs", experiment(0.1), headers={"Authorization": "Bearer " + token})
@@ -155,9 +159,12 @@ class TokenFile(unittest.TestCase):
         # A second start keeps the token and does not print it again.
         s2 = harness.Server(extra=["--token-file", tf, "--generate-token"])
         s2.start()
+        s2.log.flush()
         try:
-            self.assertEqual(open(tf).read().strip(), token)
-            self.assertNotIn(token, open(s2.log_path).read())
+            with open(tf) as f:
+                self.assertEqual(f.read().strip(), token)
+            with open(s2.log_path) as f:
+                self.assertNotIn(token, f.read())
         finally:
             s2.cleanup()
         p = self.serve("--generate-token")

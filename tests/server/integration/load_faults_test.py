@@ -122,7 +122,7 @@ class OutOfDescriptors(unittest.TestCase):
         def low_fd_limit():
             resource.setrlimit(resource.RLIMIT_NOFILE, (limit, limit))
 
-        s = harness.Server(workers=1)
+        s = harness.Server(workers=1, extra=["--max-connections-per-ip", "1000"])
         s.log = open(s.log_path, "ab")
         import subprocess
         s.proc = subprocess.Popen(s.command(), stdout=subprocess.PIPE, stderr=s.log, preexec_fn=low_fd_limit)
@@ -144,7 +144,8 @@ class OutOfDescriptors(unittest.TestCase):
             time.sleep(2.0)
             cpu = cpu_seconds(s.proc.pid) - cpu0
             wall = time.monotonic() - t0
-            log = open(s.log_path, errors="replace").read()
+            with open(s.log_path, errors="replace") as f:
+                log = f.read()
             accept_lines = [l for l in log.splitlines() if "what=accept" in l]
             self.assertGreater(len(accept_lines), 0, "it did run out of descriptors")
             self.assertLess(cpu / wall, 0.25, f"accept spun: {cpu:.2f} s of CPU in {wall:.2f} s")
@@ -183,7 +184,8 @@ class WebSocketLoss(unittest.TestCase):
             gaps = sum(1 for a, b in zip(frames, frames[1:]) if b["from_step"] > a["from_step"] + a["n"])
             self.assertEqual(msgs[-1]["dropped"] > 0, gaps > 0)
             time.sleep(0.3)
-            log = open(s.log_path).read()
+            with open(s.log_path) as f:
+                log = f.read()
             self.assertIn("closed: slowest viewer", log, "the budget closed the viewers that stopped reading")
             closed = 0
             for ws in stuck:
