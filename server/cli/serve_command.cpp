@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fcntl.h>
+#include <malloc.h>
 #include <sys/file.h>
 #include <sys/random.h>
 #include <sys/stat.h>
@@ -186,6 +187,11 @@ int serve(const ServeOptions& o) {
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  // Large answers (tens of MB of columns and JSON) are freed after each request; a fixed mmap
+  // threshold hands such blocks back to the kernel at once instead of letting glibc raise the
+  // threshold and keep them in the heap (RSS that never comes down; README "Under load").
+  mallopt(M_MMAP_THRESHOLD, 1 << 20);
 
   auto log = spdlog::stdout_logger_mt("pealab");
   log->set_pattern("%Y-%m-%dT%H:%M:%S.%eZ %l %v", spdlog::pattern_time_type::utc);

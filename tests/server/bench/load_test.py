@@ -132,9 +132,12 @@ def main():
     results = {}
     with harness.Server(workers=2, extra=["--log-level", "warn"]) as s:
         pid, port = s.proc.pid, s.port
+        st, ctl = s.get("/api/controllers")
+        param = next(c for c in ctl if c["type"] == "olnn_smc")["params"][0]  # a gain to PATCH in the flood
         st, r = s.post("/api/runs", BIG)
         big = s.wait_status(r["id"], timeout=120)["id"]
-        st, r = s.post("/api/runs", dict(BIG, name="live", duration=600.0, pace="realtime"))
+        st, r = s.post("/api/runs", dict(BIG, name="live", duration=120.0, pace="realtime"))
+        assert st == 201, r
         live = r["id"]
         time.sleep(5.0)  # viewers join late: the live run is 5 s (25,000 samples) in
 
@@ -182,7 +185,8 @@ def main():
                     if i % 2:
                         stc, _ = s.post("/api/runs", dict(BIG, name="flood", duration=0.05))
                     else:
-                        stc, _ = s.request("PATCH", f"/api/runs/{live}/params", {"k": 30000.0 + i % 100})
+                        value = param["default"] * (1 + 0.01 * (i % 3))
+                        stc, _ = s.request("PATCH", f"/api/runs/{live}/params", {param["name"]: value})
                 except OSError:
                     stc = "error"
                 codes[stc] = codes.get(stc, 0) + 1

@@ -173,6 +173,9 @@ export async function mount(root, route) {
 
   function onStatus(msg) {
     if (msg.status) state.status = msg.status;
+    // Status and final messages carry the counts too: a viewer whose frames were all dropped
+    // (server memory budget) still learns what it lost.
+    if (typeof msg.dropped === 'number') state.dropped = Math.max(state.dropped, msg.dropped);
     if (typeof msg.progress === 'number') setProgress(msg.progress);
     if (typeof msg.t === 'number') state.tNow = msg.t;
     if (state.run) state.run.status = state.status;
@@ -201,6 +204,7 @@ export async function mount(root, route) {
 
   function onFinal(msg) {
     state.final = msg;
+    if (typeof msg.dropped === 'number') state.dropped = Math.max(state.dropped, msg.dropped);
     state.status = msg.status;
     if (state.run) { state.run.status = msg.status; state.run.metrics = msg.metrics; state.run.error = msg.error; }
     if (msg.status === 'completed') setProgress(1);
