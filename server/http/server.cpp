@@ -13,7 +13,7 @@ Server::Server(const api::Api& api, SessionLimits limits, std::shared_ptr<spdlog
       ctx_(std::make_shared<ServerContext>(api, limits, std::move(log))),
       light_(std::make_unique<WorkPool>("database", pools.light_threads, pools.light_queue)),
       // Large answers are CPU work: a lower priority keeps the network threads answering.
-      heavy_(std::make_unique<WorkPool>("large-answer", pools.heavy_threads, pools.heavy_queue, 10)),
+      heavy_(std::make_unique<WorkPool>("large-answer", pools.heavy_threads, pools.heavy_queue, 5)),
       threads_(std::max(1, threads)) {
   ctx_->light = light_.get();
   ctx_->heavy = heavy_.get();

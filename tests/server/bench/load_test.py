@@ -10,6 +10,7 @@ reads the server's VmRSS from /proc/PID/status every 100 ms:
   viewers      240 WebSocket viewers of the live run that never read (late joiners: the run is
                already seconds in), from 8 loopback addresses (30 each, under the per-address limit)
   traces       8 clients GETting the whole big trace (2.2 M values, ~40 MB of JSON) back to back
+  replays      6 WebSocket clients replaying the big run with max_points=2000 back to back
   flood        8 clients POSTing small runs and PATCHing the live run's gains back to back
   slowloris    256 connections from one address trickling a header byte every 2 s
 
@@ -175,6 +176,24 @@ def main():
         with Probe(port, pid) as p:
             got = run_for(args.seconds, traces, 8)
         results["traces"] = dict(p.figures(), clients=merge(got))
+
+        def replays(stop):
+            got = {}
+            while not stop.is_set():
+                try:
+                    ws = harness.WebSocket("127.0.0.1", port, f"/api/runs/{big}/stream?max_points=2000")
+                    last = ws.messages()[-1]
+                    kind = last["type"] if last["type"] != "error" else f"error {last.get('status')}"
+                except (harness.WebSocketError, OSError) as e:
+                    kind = "refused"
+                got[kind] = got.get(kind, 0) + 1
+                if kind != "final":
+                    time.sleep(0.2)
+            return got
+
+        with Probe(port, pid) as p:
+            got = run_for(args.seconds, replays, 6)
+        results["replays"] = dict(p.figures(), clients=merge(got))
 
         def flood(stop):
             codes = {}
