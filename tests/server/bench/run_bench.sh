@@ -7,7 +7,9 @@ build="${1:-build}"
 seconds="${2:-5}"
 dir="$(mktemp -d)"
 trap 'kill "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; rm -rf "$dir"' EXIT
+# One address (loopback) opens 50 connections: lift the per-address limit for the benchmark.
 "$build/pealab" serve --listen 127.0.0.1:0 --db "$dir/bench.db" --workers 2 --threads 2 --log-level warn \
+  --max-connections-per-ip 1000 \
   > "$dir/out" 2> "$dir/err" &
 pid=$!
 for _ in $(seq 100); do
