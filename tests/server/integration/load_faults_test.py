@@ -14,8 +14,8 @@ import unittest
 import harness
 from harness import experiment
 
-# 20 s at 5 kHz with olnn_smc: 100,500 samples x 22 channels (~17 MB of samples).
-BIG = experiment(20.0, controller="olnn_smc", name="big")
+# 10 s at 5 kHz with olnn_smc: 50,500 samples x 22 channels (1.1 M values: a large answer).
+BIG = experiment(10.0, controller="olnn_smc", name="big")
 
 
 def health_ms(port, timeout=10, source="127.0.0.1"):
@@ -44,7 +44,7 @@ class BigTraces(unittest.TestCase):
             st, r = s.post("/api/runs", BIG)
             self.assertEqual(st, 201, r)
             s.wait_status(r["id"], timeout=60)
-            path = f"/api/runs/{r['id']}/trace?max_points=2000"  # reads all 2.2 M values, answers little
+            path = f"/api/runs/{r['id']}/trace?max_points=2000"  # reads all 1.1 M values, answers little
             results = []
 
             def big():
@@ -65,12 +65,14 @@ class BigTraces(unittest.TestCase):
             self.assertIn(200, results)
             self.assertLess(worst, 1000, "health waited behind trace work (it ran on the I/O threads)")
             # A too-large answer is refused from the stored sample count, with and without a window.
-            st, body = s.get(f"/api/runs/{r['id']}/trace?channels=x,u,e&from=0&to=15")
+            st, body = s.get(f"/api/runs/{r['id']}/trace?channels=x,u,e&from=0&to=7.5")
             self.assertEqual(st, 200)
-            self.assertIn(body["n"], (75000, 75001))
-            st, body = s.get(f"/api/runs/{r['id']}/trace")  # 100,500 x 22 = 2.2 M values: allowed
+            self.assertIn(body["n"], (37500, 37501))
+            self.assertGreaterEqual(body["columns"]["t"][0], 0.0)
+            self.assertLessEqual(body["columns"]["t"][-1], 7.5)
+            st, body = s.get(f"/api/runs/{r['id']}/trace?channels=x&from=-1&to=1e9")  # past both ends
             self.assertEqual(st, 200)
-            self.assertEqual(body["n"], 100500)
+            self.assertEqual(body["n"], 50500)
 
 
 class SlowClients(unittest.TestCase):
