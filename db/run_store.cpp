@@ -48,11 +48,11 @@ void from_le_bytes(const std::byte* p, std::size_t n_values, std::vector<double>
 // Fixed SQL texts, so each is prepared once per connection.
 const std::string kRunColumns =
     "id, name, scenario, status, pace, controller, backend, config, dt, total_steps, steps_done, created_at, "
-    "started_at, finished_at, metrics, error, version, suite_id, finals, events_dropped";
+    "started_at, finished_at, metrics, error, version, suite_id, finals, events_dropped, stage, timing";
 // The list view needs no config (it can be megabytes): NULL in its place.
 const std::string kListColumns =
     "id, name, scenario, status, pace, controller, backend, NULL, dt, total_steps, steps_done, created_at, "
-    "started_at, finished_at, metrics, error, version, suite_id, finals, events_dropped";
+    "started_at, finished_at, metrics, error, version, suite_id, finals, events_dropped, stage, NULL";
 
 bool file_system_read_only(const std::string& path) {
   struct statvfs vfs {};
@@ -83,6 +83,8 @@ RunRow read_run(const Statement& s) {
   r.suite_id = s.opt_int64(17);
   r.finals_json = s.opt_text(18);
   r.events_dropped = s.int64(19);
+  r.stage = s.opt_text(20);
+  r.timing_json = s.opt_text(21);
   return r;
 }
 
@@ -117,7 +119,8 @@ bool valid_sort_key(const std::string& key) {
 }
 
 bool is_terminal_status(const std::string& s) {
-  return s == "completed" || s == "diverged" || s == "stopped" || s == "failed" || s == "interrupted";
+  return s == "completed" || s == "diverged" || s == "stopped" || s == "failed" || s == "interrupted" ||
+         s == "faulted";
 }
 
 struct RunStore::Reader {
@@ -237,6 +240,10 @@ void RunStore::prepare_writer(int have) {
   w.exec_script(("PRAGMA journal_size_limit = " + std::to_string(options_.journal_size_limit) + ";").c_str());
   w.exec_script(("PRAGMA wal_autocheckpoint = " + std::to_string(options_.wal_autocheckpoint) + ";").c_str());
 
+  // Migrations that rebuild a table (0005) need foreign keys off: DROP TABLE would otherwise
+  // cascade into the tables that reference it (lang_altertable.html, step 1). The pragma is a
+  // no-op inside a transaction, so it is set around them; foreign_key_check runs before each commit.
+  w.exec_script("PRAGMA foreign_keys = OFF;");
   for (std::size_t i = 0; i < kMigrationCount; ++i) {
     const Migration& m = kMigrations[i];
     if (m.version <= have) continue;
@@ -244,6 +251,10 @@ void RunStore::prepare_writer(int have) {
     w.exec_script("BEGIN IMMEDIATE;");
     try {
       w.exec_script(m.sql);
+      {
+        auto fk = w.prepare("PRAGMA foreign_key_check");
+        if (fk.step()) throw DbError(SQLITE_CONSTRAINT, "foreign key check failed in table " + fk.text(0));
+      }
       w.exec_script(("PRAGMA user_version = " + std::to_string(m.version) + ";").c_str());
       w.exec_script("COMMIT;");
     } catch (const DbError& e) {
@@ -251,6 +262,7 @@ void RunStore::prepare_writer(int have) {
       throw DbError(e.code(), std::string("migration ") + m.file + " failed: " + e.what());
     }
   }
+  w.exec_script("PRAGMA foreign_keys = ON;");
   // Databases made before 0004 have no auto-vacuum: deleted runs left free pages that never went
   // back to the file system. Switching needs one VACUUM (a rewrite, up to the file's size again on
   // disk while it runs); when it cannot run now (disk full) the next start tries again.
@@ -406,8 +418,8 @@ void RunStore::insert_event(Connection& c, std::int64_t run_id, std::optional<do
 std::int64_t RunStore::insert_run(Connection& c, const NewRun& r) {
   static const std::string sql =
       std::string("INSERT INTO runs (name, scenario, status, pace, controller, backend, config, dt, total_steps, "
-                  "created_at, version, suite_id) VALUES (?1, ?2, 'queued', ?3, ?4, ?5, ?6, ?7, ?8, ") +
-      kNow + ", ?9, ?10)";
+                  "created_at, version, suite_id, stage) VALUES (?1, ?2, 'queued', ?3, ?4, ?5, ?6, ?7, ?8, ") +
+      kNow + ", ?9, ?10, ?11)";
   c.prepare(sql)
       .bind(1, r.name)
       .bind(2, r.scenario)
@@ -419,6 +431,7 @@ std::int64_t RunStore::insert_run(Connection& c, const NewRun& r) {
       .bind(8, r.total_steps)
       .bind(9, options_.version)
       .bind(10, r.suite_id)
+      .bind(11, r.stage)
       .exec();
   const std::int64_t id = c.last_insert_rowid();
   insert_event(c, id, std::nullopt, "status", status_payload("queued", std::nullopt));
@@ -506,7 +519,7 @@ bool RunStore::save_result(std::int64_t id, const RunResult& r) {
     Transaction tx(c);
     static const std::string upd =
         std::string("UPDATE runs SET status = ?2, error = ?3, metrics = ?4, e_rl = ?5, e_rms = ?6, e_max = ?7, "
-                    "steps_done = ?8, finals = ?9, finished_at = ") +
+                    "steps_done = ?8, finals = ?9, timing = ?10, finished_at = ") +
         kNow + " WHERE id = ?1 AND status IN ('queued', 'running')";
     c.prepare(upd)
         .bind(1, id)
@@ -518,6 +531,7 @@ bool RunStore::save_result(std::int64_t id, const RunResult& r) {
         .bind(7, r.e_max)
         .bind(8, r.steps_done)
         .bind(9, r.finals_json)
+        .bind(10, r.timing_json)
         .exec();
     if (c.changes() == 0) return false;
     c.prepare("DELETE FROM traces WHERE run_id = ?1").bind(1, id).exec();

@@ -53,6 +53,7 @@ struct NewRun {
   double dt = 2e-4;           ///< s
   std::int64_t total_steps = 0;
   std::optional<std::int64_t> suite_id;
+  std::optional<std::string> stage;  ///< the admin-configured stage a hardware run drives
 };
 
 /// One stored run (a row of `runs`).
@@ -61,6 +62,8 @@ struct RunRow {
   std::string name, scenario, status, pace, controller, backend, config_json, created_at, version;
   std::optional<std::string> started_at, finished_at, metrics_json, error;
   std::optional<std::string> finals_json;  ///< named scalars computed at the end (suites)
+  std::optional<std::string> stage;        ///< the stage a hardware run drove
+  std::optional<std::string> timing_json;  ///< real-time figures of a stage run (JSON object)
   double dt = 0.0;
   std::int64_t total_steps = 0, steps_done = 0;
   std::optional<std::int64_t> suite_id;
@@ -72,7 +75,7 @@ struct EventRow {
   std::int64_t id = 0;
   std::int64_t run_id = 0;
   std::optional<double> t;  ///< run time (s), when it took effect in the loop
-  std::string kind;         ///< param | stop | warning | status
+  std::string kind;         ///< param | stop | warning | status | estop
   std::string payload_json;
   std::string created_at;
 };
@@ -92,10 +95,11 @@ struct ChannelData {
 
 /// The end of a run that got to run: stored in one transaction with its traces.
 struct RunResult {
-  std::string status;               ///< completed | diverged | stopped | failed
+  std::string status;               ///< completed | diverged | stopped | failed | faulted
   std::optional<std::string> error;
   std::string metrics_json;
   std::optional<std::string> finals_json;  ///< JSON object of named scalars, if any
+  std::optional<std::string> timing_json;  ///< JSON real-time figures (stage runs)
   double e_rl = 0.0, e_rms = 0.0, e_max = 0.0;  ///< copies for sorting (non-finite -> NULL)
   std::int64_t steps_done = 0;
   double dt = 0.0;
@@ -138,7 +142,7 @@ enum class RemoveResult { kRemoved, kNotFound, kActive };
 
 /// The sort keys `list_runs` accepts (without the '-' prefix).
 bool valid_sort_key(const std::string& key);
-/// True for the statuses a run ends in (completed diverged stopped failed interrupted).
+/// True for the statuses a run ends in (completed diverged stopped failed interrupted faulted).
 bool is_terminal_status(const std::string& status);
 
 class RunStore {

@@ -1,4 +1,4 @@
--- The current pealab database schema, in one piece (PRAGMA user_version = 4).
+-- The current pealab database schema, in one piece (PRAGMA user_version = 5).
 -- Databases are built and upgraded only by db/migrations/NNNN_*.sql, applied in order at start;
 -- this file is the readable sum of them, and tests/db/migrations_test.cpp proves the two agree.
 
@@ -16,7 +16,7 @@ CREATE TABLE runs (
   name        TEXT    NOT NULL,
   scenario    TEXT    NOT NULL DEFAULT '',
   status      TEXT    NOT NULL CHECK (status IN ('queued', 'running', 'completed', 'diverged',
-                                                 'stopped', 'failed', 'interrupted')),
+                                                 'stopped', 'failed', 'interrupted', 'faulted')),
   pace        TEXT    NOT NULL CHECK (pace IN ('fast', 'realtime')),
   controller  TEXT    NOT NULL,
   backend     TEXT    NOT NULL,
@@ -35,7 +35,9 @@ CREATE TABLE runs (
   version     TEXT    NOT NULL,               -- pealab version that ran it
   suite_id    INTEGER REFERENCES suites (id) ON DELETE SET NULL,
   finals      TEXT,                           -- JSON {"name": number} computed at the end, or NULL
-  events_dropped INTEGER NOT NULL DEFAULT 0   -- events not stored (beyond the per-run cap)
+  events_dropped INTEGER NOT NULL DEFAULT 0,  -- events not stored (beyond the per-run cap)
+  stage       TEXT,                           -- the admin-configured stage a hardware run drove, or NULL
+  timing      TEXT                            -- JSON real-time figures of a stage run (see API.md), or NULL
 );
 CREATE INDEX runs_by_created ON runs (created_at);
 CREATE INDEX runs_by_status ON runs (status);
@@ -63,7 +65,7 @@ CREATE TABLE events (
   id         INTEGER PRIMARY KEY,
   run_id     INTEGER NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
   t          REAL,                            -- run time (s) when it took effect; NULL outside the loop
-  kind       TEXT    NOT NULL CHECK (kind IN ('param', 'stop', 'warning', 'status')),
+  kind       TEXT    NOT NULL CHECK (kind IN ('param', 'stop', 'warning', 'status', 'estop')),
   payload    TEXT    NOT NULL,                -- JSON object
   created_at TEXT    NOT NULL
 );

@@ -42,3 +42,11 @@ target_sources(pealab_server PRIVATE
 target_link_libraries(pealab_server PUBLIC Boost::headers spdlog::spdlog PkgConfig::MATIO PkgConfig::COMEDI)
 # One Asio/Beast configuration for every translation unit.
 target_compile_definitions(pealab_server PUBLIC BOOST_ASIO_NO_DEPRECATED BOOST_BEAST_USE_STD_STRING_VIEW)
+
+# Real stages (README "Real stages"): the admin's stages file, the safety layer over a StageIo,
+# and the stage runs of the run manager on their real-time loop.
+target_sources(pealab_server PRIVATE
+  stages/stage_registry.cpp
+  stages/hardware_stage.cpp
+  runs/stage_run.cpp
+)

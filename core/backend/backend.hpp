@@ -23,6 +23,10 @@ class Backend {
   virtual bool healthy() const noexcept = 0;
   /// The DAC's output for a command, without applying it (used for the initial hold voltage).
   virtual double dac(double u_cmd) const noexcept = 0;
+  /// Why the backend faulted (a static string, e.g. "link lost"), or nullptr while it has not.
+  /// A fault ends the Experiment as RunStatus::kFaulted with this reason (hardware backends:
+  /// measurement outside the safety window, not finite, link lost, emergency stop).
+  virtual const char* fault_reason() const noexcept { return nullptr; }
 };
 
 }  // namespace pealab

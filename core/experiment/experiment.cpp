@@ -14,6 +14,7 @@ const char* to_string(RunStatus s) noexcept {
     case RunStatus::kCompleted: return "completed";
     case RunStatus::kDiverged: return "diverged";
     case RunStatus::kStopped: return "stopped";
+    case RunStatus::kFaulted: return "faulted";
   }
   return "unknown";
 }
@@ -40,9 +41,11 @@ std::unique_ptr<Backend> make_backend(const BackendConfig& bc) {
 }
 }  // namespace
 
-Experiment::Experiment(const ExperimentConfig& cfg)
+Experiment::Experiment(const ExperimentConfig& cfg) : Experiment(cfg, make_backend(cfg.backend)) {}
+
+Experiment::Experiment(const ExperimentConfig& cfg, std::unique_ptr<Backend> backend)
     : cfg_(cfg),
-      backend_(make_backend(cfg.backend)),
+      backend_(backend ? std::move(backend) : throw std::invalid_argument("no backend")),
       controller_(make_controller(cfg.controller)),
       reference_(cfg.reference),
       trace_(channel_names(*controller_), static_cast<std::size_t>(cfg.total_steps())),
@@ -97,6 +100,9 @@ RunStatus Experiment::advance(std::int64_t max_steps) noexcept {
     trace_.commit_row();
     backend_->advance(cfg_.dt, d);                            // 5. integrate the sample
     ++done_;
+    // A hardware fault (safety window, link lost, e-stop) ends the run with the backend's reason;
+    // the row of the sample that faulted is kept.
+    if (const char* why = backend_->fault_reason()) { fault(why); break; }
     if (!backend_->healthy()) { diverge("plant state is not finite"); break; }
     const double x = backend_->true_position();  // NaN on hardware: the comparison is false
     if (std::abs(x) > lim.max_abs_x) { diverge("position beyond limits.max_abs_x"); break; }

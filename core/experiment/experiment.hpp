@@ -17,9 +17,9 @@
 
 namespace pealab {
 
-enum class RunStatus { kRunning, kCompleted, kDiverged, kStopped };
+enum class RunStatus { kRunning, kCompleted, kDiverged, kStopped, kFaulted };
 
-/// "running", "completed", "diverged", "stopped".
+/// "running", "completed", "diverged", "stopped", "faulted".
 const char* to_string(RunStatus s) noexcept;
 
 class Experiment {
@@ -27,6 +27,9 @@ class Experiment {
   /// Builds everything and allocates the traces. Throws std::invalid_argument for an unknown
   /// controller or backend type (the JSON edge rejects those first, with a field path).
   explicit Experiment(const ExperimentConfig& cfg);
+  /// Same, over a backend the caller built (a hardware stage): `cfg.backend` then only supplies
+  /// the plant parameters used for the initial hold voltage (PLANT.md §3).
+  Experiment(const ExperimentConfig& cfg, std::unique_ptr<Backend> backend);
 
   /// Real-time: runs up to `max_steps` more samples; returns the status afterwards.
   RunStatus advance(std::int64_t max_steps) noexcept;
@@ -38,7 +41,15 @@ class Experiment {
   }
 
   RunStatus status() const noexcept { return status_; }
-  /// Why the run diverged (a static string; empty otherwise).
+  /// Ends the run as `faulted` with a static reason (e.g. "emergency stop"); the samples so far
+  /// are kept.
+  void fault(const char* why) noexcept {
+    if (status_ == RunStatus::kRunning) {
+      status_ = RunStatus::kFaulted;
+      reason_ = why;
+    }
+  }
+  /// Why the run diverged or faulted (a static string; empty otherwise).
   const char* divergence_reason() const noexcept { return reason_; }
   std::int64_t steps_done() const noexcept { return done_; }
   std::int64_t total_steps() const noexcept { return total_steps_; }

@@ -20,7 +20,8 @@ struct DisturbanceConfig {
 };
 
 struct BackendConfig {
-  std::string type = "sim";  ///< only the simulated stage is built in
+  std::string type = "sim";  ///< "sim" (built in) | "stage" (a hardware backend the caller supplies)
+  std::string stage;         ///< type "stage": the name of an admin-configured stage
   PeaStage::Params plant = PeaStage::default_params();
   double noise_std = 0.0;  ///< um, white Gaussian noise added to x before the ADC
   bool quantize = true;    ///< 16-bit DAC/ADC on (clamping always applies)
@@ -43,6 +44,11 @@ struct DivergenceLimits {
   double max_abs_x = 1e3;      ///< um: true position far outside any physical stroke
 };
 
+/// Real-time loop policy of a run on a hardware stage.
+struct RealtimeConfig {
+  int max_consecutive_overruns = 0;  ///< 0 = count overruns and go on; N = fault after N in a row
+};
+
 struct ExperimentConfig {
   std::string name = "experiment";
   std::string scenario;   ///< optional tag, e.g. "sine_1hz" for the paper's scenarios
@@ -56,6 +62,7 @@ struct ExperimentConfig {
   ControllerConfig controller;
   MetricsWindow metrics;
   DivergenceLimits limits;
+  RealtimeConfig realtime;
 
   /// Number of settle samples and of samples after t = 0.
   std::int64_t settle_steps() const noexcept { return std::llround(settle / dt); }

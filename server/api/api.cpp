@@ -168,6 +168,8 @@ Api::Api(db::RunStore& store, runs::RunManager& runs, ApiOptions options)
           return res;
         }));
   r.add("GET", "/api/compare", sync([this](const Request& q, const http::PathParams&) { return compare(q); }));
+  r.add("GET", "/api/stages", sync([this](const Request&, const http::PathParams&) { return stages(); }));
+  r.add("POST", "/api/estop", sync([this](const Request&, const http::PathParams&) { return estop(); }));
   r.add("POST", "/api/suites/paper", sync([this](const Request& q, const http::PathParams&) { return create_suite(q); }));
   r.add("GET", "/api/suites/{id}", sync([this](const Request&, const http::PathParams& p) {
           return get_suite(parse_id(p.at("id"), "suite"));
@@ -334,6 +336,16 @@ Response Api::presets() const {
   for (const auto& s : paper_scenarios())
     out.push_back({{"id", s.id}, {"title", s.title}, {"experiment", json::to_json(s.config)}});
   return Response::json(200, out);
+}
+
+Response Api::stages() const {
+  if (!runs_.stages()) return Response::json(200, {{"stages", Json::array()}, {"estops", Json::array()}});
+  return Response::json(200, runs_.stages()->to_json());
+}
+
+Response Api::estop() const {
+  // Stage runs fault and ramp at their next sample; idle stages get safe_u; stored as events.
+  return Response::json(200, runs_.estop("POST /api/estop"));
 }
 
 Response Api::openapi() const {

@@ -102,6 +102,8 @@ class Api {
   http::Response plant() const;
   http::Response presets() const;
   http::Response openapi() const;
+  http::Response stages() const;
+  http::Response estop() const;
   http::Response create_run(const http::Request& req) const;
   http::Response list_runs(const http::Request& req) const;
   http::Response get_run(std::int64_t id) const;

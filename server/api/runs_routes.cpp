@@ -115,7 +115,8 @@ runs::Pace take_pace(Json& body) {
   return pace;
 }
 
-const std::set<std::string> kStatuses{"queued", "running", "completed", "diverged", "stopped", "failed", "interrupted"};
+const std::set<std::string> kStatuses{"queued",  "running",     "completed", "diverged",
+                                      "stopped", "failed", "interrupted", "faulted"};
 
 // The trace JSON of API.md: {"id", "channels", "decimated", "n", "columns"}.
 std::string trace_json(std::optional<std::int64_t> id, const TraceTable& t) {
@@ -186,6 +187,8 @@ Json Api::summary(const db::RunRow& r) const {
           {"progress", std::clamp(progress, 0.0, 1.0)},
           {"metrics", parse_stored(r.metrics_json)},
           {"error", opt(r.error)},
+          {"reason", opt(r.error)},
+          {"stage", opt(r.stage)},
           {"version", r.version},
           {"suite_id", r.suite_id ? Json(*r.suite_id) : Json(nullptr)}};
 }
@@ -201,6 +204,9 @@ Json Api::detail(const db::RunRow& row, bool with_events) const {
     if (auto live = runs_.find(row.id)) samples = live->published();
   j["samples"] = samples;
   j["finals"] = parse_stored(row.finals_json);
+  j["timing"] = parse_stored(row.timing_json);
+  if (j["timing"].is_null() && row.stage && row.status == "running")
+    if (auto live = runs_.find(row.id)) j["timing"] = live->live_timing();
   if (with_events) {
     // The latest events only (a run may have a thousand): older ones via /api/runs/{id}/events.
     const auto page = store_.latest_events(row.id, options_.detail_events);
@@ -305,8 +311,15 @@ std::string too_large(double values, double cap) {
 Response Api::create_run(const Request& req) const {
   Json body = json::parse_body(req.body);
   if (!body.is_object()) throw ApiError(400, "expected an experiment object, got " + std::string(body.type_name()));
-  const runs::Pace pace = take_pace(body);
+  const bool pace_given = body.contains("pace") && !body["pace"].is_null();
+  runs::Pace pace = take_pace(body);
   const ExperimentConfig cfg = json::parse_experiment(body, options_.limits);
+  if (cfg.backend.type == "stage") {
+    // A stage is driven in real time only: its loop is paced by the wall clock, sample by sample.
+    if (pace_given && pace != runs::Pace::kRealtime)
+      throw ApiError(400, "a run on a stage is always \"realtime\" (omit pace or say \"realtime\")", "pace");
+    pace = runs::Pace::kRealtime;
+  }
   if (pace == runs::Pace::kRealtime && cfg.settle + cfg.duration > options_.max_realtime_s) {
     std::string a, b;
     append_json_number(a, cfg.settle + cfg.duration);
@@ -318,6 +331,10 @@ Response Api::create_run(const Request& req) const {
   std::int64_t id = 0;
   try {
     id = runs_.submit(cfg, pace);
+  } catch (const runs::StageBusyError& e) {
+    auto r = Response::json(409, {{"error", e.what()}, {"field", "backend.name"}, {"stage", e.stage()},
+                                  {"run_id", e.run_id() > 0 ? Json(e.run_id()) : Json(nullptr)}});
+    return r;
   } catch (const runs::QueueFull& e) {
     auto r = Response::error(503, e.what());
     r.headers.emplace_back("Retry-After", "5");
@@ -333,7 +350,7 @@ Response Api::list_runs(const Request& req) const {
   if (auto v = query_value(req, "controller")) f.controller = *v;
   if (auto v = query_value(req, "status"); v && !v->empty()) {
     if (!kStatuses.count(*v))
-      throw ApiError(400, "unknown status '" + *v + "' (allowed: queued, running, completed, diverged, stopped, failed, interrupted)",
+      throw ApiError(400, "unknown status '" + *v + "' (allowed: queued, running, completed, diverged, stopped, failed, interrupted, faulted)",
                      "status");
     f.status = *v;
   }

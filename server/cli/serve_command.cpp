@@ -21,6 +21,7 @@
 #include "db/sqlite.hpp"
 #include "http/server.hpp"
 #include "runs/run_manager.hpp"
+#include "stages/stage_registry.hpp"
 
 namespace pealab::cli {
 
@@ -44,6 +45,10 @@ struct ServeOptions {
   double max_realtime_s = 3600;
   std::int64_t max_events = 1000;
   std::string log_level = "info";
+  std::string stages_file;  ///< the admin's stages (none: the simulated stage only)
+  int rt_priority = 0;
+  int rt_cpu = -1;
+  bool no_mlock = false;
 };
 
 bool split_listen(const std::string& s, std::string& host, unsigned short& port) {
@@ -160,6 +165,17 @@ int serve(const ServeOptions& o) {
     return kExitBadInput;
   }
 
+  // Stages: parsed and checked before anything else starts; any bad field is exit 2 naming it.
+  std::unique_ptr<stages::StageRegistry> registry;
+  if (!o.stages_file.empty()) {
+    try {
+      registry = std::make_unique<stages::StageRegistry>(stages::load_stages_file(o.stages_file));
+    } catch (const json::ConfigError& e) {
+      std::cerr << "pealab serve: --stages " << o.stages_file << ": " << e.what() << "\n";
+      return kExitBadInput;
+    }
+  }
+
   try {
     if (const auto dir = std::filesystem::path(o.db).parent_path(); !dir.empty())
       std::filesystem::create_directories(dir);
@@ -183,6 +199,11 @@ int serve(const ServeOptions& o) {
     mo.workers = std::max(1, o.workers);
     mo.max_queue = o.max_queue;
     runs::RunManager manager(store, mo);
+    runs::RealtimeSetup rt;
+    rt.priority = o.rt_priority;
+    rt.cpu = o.rt_cpu;
+    rt.lock_memory = !o.no_mlock;
+    manager.attach_stages(registry.get(), rt);
     const int interrupted =
         manager.start("the server stopped before the run finished; marked at the next start");
     if (interrupted > 0) log->warn("db interrupted={} (runs left queued or running by the previous server)", interrupted);
@@ -195,6 +216,7 @@ int serve(const ServeOptions& o) {
     ao.allow_hosts.push_back(addr.to_string());
     ao.web_root = o.web_root;
     ao.limits.max_values = o.max_values;
+    if (registry) ao.limits.stages = registry->names();
     ao.max_response_values = o.max_response_values;
     ao.limits.max_work = o.max_work;
     ao.max_realtime_s = o.max_realtime_s;
@@ -212,6 +234,12 @@ int serve(const ServeOptions& o) {
                             ":" + std::to_string(ep.port());
     log->info("serve listening={} db={} workers={} threads={} auth={} web={}", url, o.db, mo.workers, o.threads,
               token.empty() ? "off" : "token", o.web_root);
+    if (registry) {
+      std::string list;
+      for (const auto& n : registry->names()) list += (list.empty() ? "" : ",") + n;
+      log->info("serve stages={} file={} rt_priority={} rt_cpu={} mlock={}", list, o.stages_file, o.rt_priority,
+                o.rt_cpu, o.no_mlock ? "off" : "on");
+    }
     std::cout << "pealab serve: listening on " << url << std::endl;
 
     int sig = 0;
@@ -273,6 +301,18 @@ void add_serve_command(CLI::App& app) {
                   "param and warning events stored per run (more are counted as dropped)")
       ->capture_default_str()
       ->check(CLI::Range(std::int64_t{1}, std::int64_t{1} << 40));
+  cmd->add_option("--stages", o->stages_file,
+                  "JSON file of the lab's real stages (README \"Real stages\"): address or device, calibration and "
+                  "safety limits of each; experiments then name one with \"backend\": {\"type\": \"stage\", \"name\": ...}");
+  cmd->add_option("--rt-priority", o->rt_priority,
+                  "SCHED_FIFO priority (1..99) of a stage run's real-time thread; 0 = normal scheduling. Refused "
+                  "without CAP_SYS_NICE / rtprio: the run goes on and its timing.setup_notes says so")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 99));
+  cmd->add_option("--rt-cpu", o->rt_cpu, "pin stage runs' real-time threads to this CPU (-1 = no pinning)")
+      ->capture_default_str()
+      ->check(CLI::Range(-1, 4095));
+  cmd->add_flag("--no-mlock", o->no_mlock, "do not lock memory (mlockall) during stage runs");
   cmd->add_option("--log-level", o->log_level, "trace, debug, info, warn, error or off")->capture_default_str();
   cmd->callback([o] {
     const int rc = serve(*o);

@@ -194,6 +194,10 @@ void WebSocketSession::pump(bool tick) {
                       {"steps", steps}}
                      .dump());
   }
+  if (live_->on_stage() && ticks_ % 8 == 0) {  // a stage run's live Timing panel, ~4 times a second
+    Json timing = live_->live_timing();
+    if (!timing.is_null()) enqueue_text(Json{{"type", "timing"}, {"timing", std::move(timing)}}.dump());
+  }
   if (state == runs::LiveState::kDone && cursor_ >= live_->published()) {
     if (auto f = live_->final_result())
       send_final(f->status, f->metrics, f->error ? Json(*f->error) : Json(nullptr), f->timing);
@@ -228,6 +232,8 @@ void WebSocketSession::pump_stored() {
   Json metrics = nullptr;
   if (row->metrics_json) metrics = Json::parse(*row->metrics_json, nullptr, false);
   Json timing = nullptr;
+  if (row->timing_json) timing = Json::parse(*row->timing_json, nullptr, false);
+  if (timing.is_discarded()) timing = nullptr;
   send_final(row->status, metrics, row->error ? Json(*row->error) : Json(nullptr), timing);
 }
 

@@ -2,6 +2,7 @@
 
 #include "json/json_body.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <initializer_list>
 #include <sstream>
@@ -182,7 +183,7 @@ std::vector<double> parse_params(const json& j, ParamSchema schema, std::vector<
 ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
   require_object(j, "");
   check_keys(j, "", {"name", "scenario", "duration", "settle", "dt", "seed", "backend", "reference", "disturbances",
-                     "controller", "metrics", "limits"});
+                     "controller", "metrics", "limits", "realtime"});
   ExperimentConfig c;
   c.name = string_field(j, "", "name", "experiment");
   if (c.name.size() > 200) throw ConfigError("name", "longer than 200 characters");
@@ -202,10 +203,27 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
   // backend
   const json& b = member(j, "backend");
   require_object(b, "backend");
+  const std::string btype = string_field(b, "backend", "type", "sim");
+  if (btype == "stage") {
+    // A client names a stage; where it is and what it may do come only from the admin's file.
+    for (auto it = b.begin(); it != b.end(); ++it)
+      if (it.key() != "type" && it.key() != "name")
+        throw ConfigError("backend." + it.key(),
+                          "not allowed on a stage: a stage's address, device and limits come only from the server's "
+                          "stages file (allowed: type, name)");
+    c.backend.type = "stage";
+    c.backend.stage = string_field(b, "backend", "name", "");
+    std::string list;
+    for (const auto& n : limits.stages) list += (list.empty() ? "" : ", ") + n;
+    if (std::find(limits.stages.begin(), limits.stages.end(), c.backend.stage) == limits.stages.end())
+      throw ConfigError("backend.name", limits.stages.empty()
+                                            ? std::string("this server has no stages (pealab serve --stages FILE)")
+                                            : "unknown stage " + show(member(b, "name")) + " (configured: " + list + ")");
+  } else {
   check_keys(b, "backend", {"type", "plant", "noise_std", "quantize"});
-  c.backend.type = string_field(b, "backend", "type", "sim");
+  c.backend.type = btype;
   if (c.backend.type != "sim")
-    throw ConfigError("backend.type", "unknown backend " + show(b["type"]) + " (allowed: sim)");
+    throw ConfigError("backend.type", "unknown backend " + show(b["type"]) + " (allowed: sim, stage)");
   {
     const auto schema = PeaStage::schema();
     auto defaults = PeaStage::default_params();
@@ -233,6 +251,7 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
                                 " s; at most 1000 (lower dt, or raise backend.plant.m / creep time constants)");
   c.backend.noise_std = number(b, "backend", "noise_std", 0.0, 0.0, 100.0, "um");
   c.backend.quantize = bool_field(b, "backend", "quantize", true);
+  }
 
   c.reference = parse_reference(member(j, "reference"), "reference");
 
@@ -285,6 +304,21 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
   check_keys(l, "limits", {"max_abs_u_cmd", "max_abs_x"});
   c.limits.max_abs_u_cmd = number(l, "limits", "max_abs_u_cmd", 1e4, 1e-3, 1e12, "V");
   c.limits.max_abs_x = number(l, "limits", "max_abs_x", 1e3, 1e-3, 1e12, "um");
+
+  const bool stage = c.backend.type == "stage";
+  if (stage && !c.disturbances.empty())
+    throw ConfigError("disturbances", "a real stage cannot take an injected disturbance (allowed on the simulated stage only)");
+  const json& rt = member(j, "realtime");
+  require_object(rt, "realtime");
+  if (!rt.empty() && !stage)
+    throw ConfigError("realtime", "only runs on a stage (backend.type \"stage\") run on the real-time loop");
+  check_keys(rt, "realtime", {"max_consecutive_overruns"});
+  if (auto n = rt.find("max_consecutive_overruns"); n != rt.end() && !n->is_null()) {
+    if (!n->is_number_integer() || n->get<double>() < 0 || n->get<double>() > 1e6)
+      throw ConfigError("realtime.max_consecutive_overruns",
+                        "expected an integer in [0, 1000000] (0 = count overruns and go on), got " + show(*n));
+    c.realtime.max_consecutive_overruns = n->get<int>();
+  }
 
   // Bound the memory a run may ask for: samples x channels x 8 bytes.
   const double samples = std::round(c.settle / c.dt) + std::round(c.duration / c.dt);
@@ -348,18 +382,22 @@ json to_json(const ExperimentConfig& c) {
   for (const auto& d : c.disturbances) dist.push_back({{"type", "step"}, {"time", d.time}, {"amplitude", d.amplitude}});
   json metrics = {{"from", c.metrics.from}};
   metrics["to"] = std::isfinite(c.metrics.to) ? c.metrics.to : c.duration;
-  return {{"name", c.name},
+  json out = {{"name", c.name},
           {"scenario", c.scenario},
           {"duration", c.duration},
           {"settle", c.settle},
           {"dt", c.dt},
           {"seed", c.seed},
-          {"backend", {{"type", c.backend.type}, {"plant", plant}, {"noise_std", c.backend.noise_std}, {"quantize", c.backend.quantize}}},
+          {"backend", c.backend.type == "stage"
+                          ? json{{"type", "stage"}, {"name", c.backend.stage}}
+                          : json{{"type", c.backend.type}, {"plant", plant}, {"noise_std", c.backend.noise_std}, {"quantize", c.backend.quantize}}},
           {"reference", reference_json(c.reference)},
           {"disturbances", dist},
           {"controller", {{"type", c.controller.type}, {"params", params}}},
           {"metrics", metrics},
           {"limits", {{"max_abs_u_cmd", c.limits.max_abs_u_cmd}, {"max_abs_x", c.limits.max_abs_x}}}};
+  if (c.backend.type == "stage") out["realtime"] = {{"max_consecutive_overruns", c.realtime.max_consecutive_overruns}};
+  return out;
 }
 
 json to_json(const Metrics& m) {

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "common/param_schema.hpp"
 #include "experiment/experiment_config.hpp"
@@ -27,6 +28,8 @@ struct ParseLimits {
   double max_values = 40e6;
   /// Largest samples x RK4 substeps of one run (bounds CPU time; see README "Storage").
   double max_work = 2e7;
+  /// Stage names the server's stages file configures (`"backend": {"type": "stage", "name"}`).
+  std::vector<std::string> stages;
 };
 
 /// Validates and converts an experiment document. Throws ConfigError.

@@ -102,6 +102,18 @@ class LiveRun {
     std::lock_guard lock(mutex_);
     return final_;
   }
+  /// The admin-configured stage this run drives ("" on the simulator).
+  const std::string& stage() const noexcept { return cfg_.backend.stage; }
+  bool on_stage() const noexcept { return cfg_.backend.type == "stage"; }
+  /// Live real-time figures of a stage run (null until its loop runs), refreshed ~4 times a second.
+  nlohmann::json live_timing() const {
+    std::lock_guard lock(mutex_);
+    return live_timing_;
+  }
+  /// E-stop: the run's real-time loop faults it ("emergency stop") at its next sample and ramps.
+  void request_estop() noexcept { estop_.store(true, std::memory_order_release); }
+  bool estop_requested() const noexcept { return estop_.load(std::memory_order_acquire); }
+
   /// Asks the worker to stop at its next chunk boundary.
   void request_stop() noexcept { stop_requested_.store(true, std::memory_order_release); }
   bool stop_requested() const noexcept { return stop_requested_.load(std::memory_order_acquire); }
@@ -128,6 +140,7 @@ class LiveRun {
   std::atomic<LiveState> state_{LiveState::kQueued};
   std::atomic<std::int64_t> published_{0};
   std::atomic<bool> stop_requested_{false};
+  std::atomic<bool> estop_{false};
   Summarizer summarize_;
   std::unique_ptr<Experiment> experiment_;  // built by the worker; kept alive while readers hold us
   std::vector<std::string> names_;
@@ -140,6 +153,7 @@ class LiveRun {
   nlohmann::json params_ = nlohmann::json::object();
   std::vector<PendingChange> pending_;
   std::optional<Final> final_;
+  nlohmann::json live_timing_;  // stage runs: the supervisor's latest snapshot
 };
 
 }  // namespace pealab::runs

@@ -15,9 +15,7 @@ namespace pealab::runs {
 using Json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-namespace {
-
-db::NewRun new_run_row(const ExperimentConfig& cfg, Pace pace) {
+db::NewRun run_row(const ExperimentConfig& cfg, Pace pace) {
   db::NewRun r;
   r.name = cfg.name;
   r.scenario = cfg.scenario;
@@ -27,8 +25,11 @@ db::NewRun new_run_row(const ExperimentConfig& cfg, Pace pace) {
   r.config_json = json::to_json(cfg).dump();
   r.dt = cfg.dt;
   r.total_steps = cfg.total_steps();
+  if (cfg.backend.type == "stage") r.stage = cfg.backend.stage;
   return r;
 }
+
+namespace {
 
 Json params_json(const Controller& c) {
   Json p = Json::object();
@@ -98,7 +99,13 @@ void RunManager::enqueue_locked(std::shared_ptr<LiveRun> run) {
   queue_.push_back(std::move(run));
 }
 
+void RunManager::attach_stages(stages::StageRegistry* registry, RealtimeSetup setup) {
+  registry_ = registry;
+  rt_setup_ = setup;
+}
+
 std::int64_t RunManager::submit(const ExperimentConfig& cfg, Pace pace) {
+  if (cfg.backend.type == "stage") return submit_stage(cfg);
   {
     std::lock_guard lock(mutex_);
     if (stopping_) throw QueueFull("the server is shutting down");
@@ -108,7 +115,7 @@ std::int64_t RunManager::submit(const ExperimentConfig& cfg, Pace pace) {
   }
   std::int64_t id = 0;
   try {
-    id = store_.create_run(new_run_row(cfg, pace));
+    id = store_.create_run(run_row(cfg, pace));
   } catch (...) {
     std::lock_guard lock(mutex_);
     --reserved_;
@@ -138,7 +145,7 @@ std::pair<std::int64_t, std::vector<std::int64_t>> RunManager::submit_suite(cons
   std::vector<db::NewRun> rows;
   Json descriptors = Json::array();
   for (const auto& j : jobs) {
-    rows.push_back(new_run_row(j.config, Pace::kFast));
+    rows.push_back(run_row(j.config, Pace::kFast));
     descriptors.push_back(j.descriptor);
   }
   std::pair<std::int64_t, std::vector<std::int64_t>> ids;
@@ -436,14 +443,20 @@ void RunManager::execute(const std::shared_ptr<LiveRun>& run_ptr) {
     }
   }
 
-  // Result: metrics, status, traces; stored in one transaction on the writer thread (after every
-  // event this run queued there).
   const RunStatus st = exp.status();
   std::optional<std::string> error;
   if (st == RunStatus::kDiverged) error = exp.divergence_reason();
+  store_result(run, exp, to_string(st), error, realtime ? timing.to_json() : Json(nullptr));
+}
+
+void RunManager::store_result(LiveRun& run, Experiment& exp, const std::string& status,
+                              const std::optional<std::string>& error, Json timing_json) {
+  // Result: metrics, status, traces; stored in one transaction on the writer thread (after every
+  // event this run queued there).
+  const auto& tr = exp.trace();
   const Metrics m = exp.metrics();
   db::RunResult result;
-  result.status = to_string(st);
+  result.status = status;
   result.error = error;
   const Json metrics = json::to_json(m);
   result.metrics_json = metrics.dump();
@@ -465,10 +478,9 @@ void RunManager::execute(const std::shared_ptr<LiveRun>& run_ptr) {
   }
   Json final_event = {{"status", result.status}, {"steps", result.steps_done}};
   if (error) final_event["error"] = *error;
-  Json timing_json = nullptr;
-  if (realtime) {
-    timing_json = timing.to_json();
+  if (!timing_json.is_null()) {
     final_event["timing"] = timing_json;
+    if (run.on_stage()) result.timing_json = timing_json.dump();
   }
   result.final_event_json = final_event.dump();
 
@@ -502,7 +514,7 @@ void RunManager::shutdown(const std::string& reason) {
   std::vector<std::shared_ptr<LiveRun>> running;
   {
     std::lock_guard lock(mutex_);
-    if (stopping_ && workers_.empty()) return;
+    if (stopping_ && workers_.empty() && stage_threads_.empty()) return;
     stopping_ = true;
     queued.swap(queue_);
     for (auto& [id, run] : active_)
@@ -531,6 +543,12 @@ void RunManager::shutdown(const std::string& reason) {
     workers.swap(workers_);
   }
   for (auto& w : workers) w.join();
+  std::vector<StageThread> stage_threads;
+  {
+    std::lock_guard lock(mutex_);
+    stage_threads.swap(stage_threads_);
+  }
+  for (auto& t : stage_threads) t.thread.join();  // each ramps its stage to safe_u and stores its run
   db_writer_.join();  // every queued write is done
 }
 

@@ -22,6 +22,7 @@
 
 #include "db/run_store.hpp"
 #include "runs/live_run.hpp"
+#include "stages/stage_registry.hpp"
 
 namespace pealab::runs {
 
@@ -31,6 +32,29 @@ class QueueFull : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// A run asked for a stage that another run holds (the API answers 409 naming both).
+class StageBusyError : public std::runtime_error {
+ public:
+  StageBusyError(std::string stage, std::int64_t run_id)
+      : std::runtime_error("stage '" + stage + "' is busy: run " + std::to_string(run_id) +
+                           " holds it (one run at a time per stage; stop it or wait)"),
+        stage_(std::move(stage)),
+        run_id_(run_id) {}
+  const std::string& stage() const noexcept { return stage_; }
+  std::int64_t run_id() const noexcept { return run_id_; }
+
+ private:
+  std::string stage_;
+  std::int64_t run_id_;
+};
+
+/// How stage runs' real-time threads are set up (`pealab serve --rt-priority/--rt-cpu/--no-mlock`).
+struct RealtimeSetup {
+  int priority = 0;         ///< SCHED_FIFO priority 1..99; 0 = normal scheduling
+  int cpu = -1;             ///< CPU to pin to; -1 = none
+  bool lock_memory = true;  ///< mlockall for the run
+};
+
 /// One run of a suite: its config, a JSON descriptor stored with the suite, and what to compute
 /// from the finished experiment (stored as the run's finals).
 struct BatchJob {
@@ -38,6 +62,9 @@ struct BatchJob {
   nlohmann::json descriptor;
   Summarizer summarize;
 };
+
+/// The row `create_run` stores for a config.
+db::NewRun run_row(const ExperimentConfig& cfg, Pace pace);
 
 class RunManager {
  public:
@@ -50,6 +77,9 @@ class RunManager {
   };
 
   RunManager(db::RunStore& store, Options options);
+  /// Stage runs: the admin's stages (may be empty) and the real-time thread setup. Call before start().
+  void attach_stages(stages::StageRegistry* registry, RealtimeSetup setup);
+  stages::StageRegistry* stages() const noexcept { return registry_; }
   ~RunManager();  ///< shutdown("server stopped") if still running
   RunManager(const RunManager&) = delete;
   RunManager& operator=(const RunManager&) = delete;
@@ -58,7 +88,9 @@ class RunManager {
   /// `interrupted` (with `reason`). Returns how many were marked.
   int start(const std::string& reason);
 
-  /// Stores the run as queued and enqueues it; returns its id. Throws QueueFull.
+  /// Stores the run as queued and enqueues it; returns its id. Throws QueueFull. A run on a stage
+  /// (backend.type "stage") is not queued: it claims its stage (StageBusyError when another run
+  /// holds it) and starts at once on its own real-time thread.
   std::int64_t submit(const ExperimentConfig& cfg, Pace pace);
   /// Stores a suite and all its runs (one transaction) and enqueues them, all or none.
   std::pair<std::int64_t, std::vector<std::int64_t>> submit_suite(const std::string& kind, const std::string& gains,
@@ -90,10 +122,18 @@ class RunManager {
   /// Called on the writer thread after a run's result is stored (e.g. to evaluate and cache a
   /// suite when its last run finished).
   void set_on_stored(std::function<void(std::int64_t run_id)> hook);
+  /// POST /api/estop: every stage run faults ("emergency stop") and ramps to safe_u; every idle
+  /// stage gets safe_u commanded if it answers. Returns what was done per stage; stored as an
+  /// `estop` event on each affected run and in the registry's list.
+  nlohmann::json estop(const std::string& source);
 
  private:
   void worker_loop();
   void execute(const std::shared_ptr<LiveRun>& run);
+  std::int64_t submit_stage(const ExperimentConfig& cfg);
+  void execute_stage(const std::shared_ptr<LiveRun>& run);  // server/runs/stage_run.cpp
+  void store_result(LiveRun& run, Experiment& exp, const std::string& status, const std::optional<std::string>& error,
+                    nlohmann::json timing);
   void apply_pending(LiveRun& run, Experiment& exp);
   void record_event(LiveRun& run, std::optional<double> t, const std::string& kind, nlohmann::json payload);
   void finish_without_result(LiveRun& run, const std::string& status, const std::optional<std::string>& error);
@@ -115,6 +155,14 @@ class RunManager {
   std::string stop_reason_;
   std::vector<std::thread> workers_;
   std::function<void(std::int64_t)> on_stored_;
+
+  stages::StageRegistry* registry_ = nullptr;
+  RealtimeSetup rt_setup_;
+  struct StageThread {
+    std::thread thread;
+    std::shared_ptr<std::atomic<bool>> done;
+  };
+  std::vector<StageThread> stage_threads_;  // one per stage run; joined when done or at shutdown
 };
 
 }  // namespace pealab::runs

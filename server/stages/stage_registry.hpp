@@ -1,0 +1,84 @@
+#pragma once
+// StageRegistry: the stages the lab admin configured (`pealab serve --stages FILE`), parsed and
+// range-checked once at start, and their state while the server runs: link state, last contact,
+// the run holding each (one run at a time per stage: a second one is refused, 409), and the
+// server-level list of emergency stops. A client only ever names a stage; addresses, devices and
+// limits come from the file alone.
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "stages/stage_config.hpp"
+#include "stages/stage_io.hpp"
+
+namespace pealab::stages {
+
+/// Parses the stages file's JSON {"stages": [...]} into configs. Throws json::ConfigError naming
+/// the field's path (e.g. "stages[0].safety.u_max") and the allowed range; unknown fields, a
+/// duplicate name, safe_u outside [u_min, u_max] or a ramp faster than max_slew are errors.
+std::vector<StageConfig> parse_stages(const nlohmann::json& j);
+/// Reads and parses a stages file (ConfigError also for an unreadable file or bad JSON).
+std::vector<StageConfig> load_stages_file(const std::string& path);
+
+/// The StageIo of a stage's backend (udp -> UdpStageIo, comedi -> ComediStageIo), not opened yet.
+std::unique_ptr<StageIo> make_stage_io(const StageConfig& cfg);
+
+/// A second run asked for a stage that a run holds.
+struct StageBusy {
+  std::string stage;
+  std::int64_t run_id;
+};
+
+class StageRegistry {
+ public:
+  explicit StageRegistry(std::vector<StageConfig> stages);
+
+  bool empty() const noexcept { return stages_.empty(); }
+  /// The configured names, in file order.
+  std::vector<std::string> names() const;
+  /// The config of a stage, or nullptr.
+  const StageConfig* find(const std::string& name) const;
+
+  /// Takes the stage for `run_id` (0 = being created, set_holder() follows); returns the
+  /// refusal when another run holds it.
+  std::optional<StageBusy> claim(const std::string& name, std::int64_t run_id);
+  void set_holder(const std::string& name, std::int64_t run_id);
+  /// Releases the stage if `run_id` holds it.
+  void release(const std::string& name, std::int64_t run_id);
+  /// The run holding a stage (0: none; -1: a run being created).
+  std::int64_t holder(const std::string& name) const;
+
+  /// Link state as the run's loop last saw it: "up" (measurements arrive), "lost", or "idle"
+  /// (no run; the state of the last run stays in last_contact).
+  void set_link(const std::string& name, const std::string& state, bool contact_now);
+
+  /// One emergency stop, kept in a small list (the last 20) served by GET /api/stages.
+  void record_estop(nlohmann::json entry);
+
+  /// GET /api/stages: {"stages": [{name, backend, description, calibration, safety, link,
+  /// last_contact, run_id}], "estops": [...]}. Addresses and device paths are shown (they are
+  /// the admin's, not secrets); nothing else the file might hold is.
+  nlohmann::json to_json() const;
+
+ private:
+  struct State {
+    std::int64_t run_id = 0;
+    std::string link = "idle";
+    std::optional<std::chrono::system_clock::time_point> last_contact;
+  };
+  std::vector<StageConfig> stages_;
+  mutable std::mutex mutex_;
+  std::vector<State> state_;
+  std::vector<nlohmann::json> estops_;
+  std::size_t index(const std::string& name) const;  // npos when unknown
+};
+
+/// Stage config <-> JSON as GET /api/stages shows it.
+nlohmann::json to_json(const StageConfig& s);
+
+}  // namespace pealab::stages

@@ -1,0 +1,3 @@
+pealab_test(hardware_stage_test hardware_stage_test.cpp pealab_server)
+
+pealab_test(stage_registry_test stage_registry_test.cpp pealab_server)
