@@ -1,5 +1,5 @@
 // The dashboard shell: hash routing between the views, the token dialog and the health badge.
-import { get, getToken, setToken, onApiError } from './api.js';
+import { get, post, getToken, setToken, onApiError } from './api.js';
 import { toast } from './util.js';
 
 const views = {
@@ -88,6 +88,38 @@ async function pollHealth() {
 }
 pollHealth();
 setInterval(pollHealth, 5000);
+
+// Emergency stop: a large button in the header, shown whenever any stage is driven (a stage in
+// GET /api/stages has a run_id). It takes every stage to its safe state at once.
+const estopBtn = document.getElementById('estop-btn');
+let stagesConfigured = true;
+async function pollStages() {
+  if (!stagesConfigured || document.hidden) return;
+  try {
+    const s = await get('/api/stages');
+    const list = s.stages || [];
+    if (!list.length) { stagesConfigured = false; estopBtn.hidden = true; return; }
+    const driven = list.filter((x) => x.run_id);
+    estopBtn.hidden = driven.length === 0;
+    estopBtn.title = driven.length ? `Emergency stop: ${driven.map((x) => `${x.name} (run #${x.run_id})`).join(', ')} ramp to safe_u now` : estopBtn.title;
+  } catch { /* health shows an unreachable server */ }
+}
+estopBtn.addEventListener('click', async () => {
+  estopBtn.disabled = true;
+  try {
+    const r = await post('/api/estop');
+    toast(`Emergency stop: ${(r.stages || []).map((x) => `${x.stage}: ${x.action}`).join('; ') || 'no stage'}`, 'error');
+  } catch (e) {
+    toast(`Emergency stop failed: ${e.message}`, 'error');
+  } finally {
+    estopBtn.disabled = false;
+    pollStages();
+  }
+});
+/** Views call this after starting a stage run, so the button shows at once. */
+export function refreshStages() { stagesConfigured = true; pollStages(); }
+pollStages();
+setInterval(pollStages, 1000);
 
 window.addEventListener('hashchange', route);
 if (!location.hash) history.replaceState(null, '', '#/runs');

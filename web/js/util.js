@@ -92,7 +92,7 @@ export const SCENARIO_LABELS = {
 export const scenarioLabel = (s) => SCENARIO_LABELS[s] || s || '—';
 export const SCENARIO_ORDER = ['sine_0.1hz', 'sine_1hz', 'sine_2hz', 'sine_10hz', 'hybrid_2+5hz'];
 
-export const FINISHED = new Set(['completed', 'diverged', 'stopped', 'failed', 'interrupted']);
+export const FINISHED = new Set(['completed', 'diverged', 'stopped', 'failed', 'interrupted', 'faulted']);
 export const ACTIVE = new Set(['queued', 'running']);
 
 export function statusBadge(status) {

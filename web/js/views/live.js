@@ -7,6 +7,7 @@ import { h, clear, fmt, fmtDate, statusBadge, controllerLabel, scenarioLabel, to
 import { timeChart } from '../chart.js';
 import { ColumnStore, decimate } from '../series.js';
 import { METRIC_LABELS, METRIC_UNITS } from '../paper.js';
+import { timingPanel } from '../timing.js';
 
 const COLORS = { xd: '#3b4654', x: '#0072B2', e: '#D55E00', u: '#009E73', u_nn: '#CC79A7', u_smc: '#E69F00', k_s_hat: '#0072B2', c_hat: '#7f3c8d', x_true: '#56B4E9', d: '#8a2be2', sigma: '#D55E00' };
 const EXTRA_COLORS = ['#0072B2', '#D55E00', '#009E73', '#CC79A7', '#E69F00', '#56B4E9', '#7f3c8d', '#3b4654', '#b8860b', '#2f4f4f'];
@@ -50,7 +51,8 @@ export async function mount(root, route) {
   const eventsPanel = h('section.panel', h('h2', 'Events'), h('div.events', { id: 'events' }, h('p.muted.small', 'No events yet.')));
   const infoPanel = h('section.panel', { id: 'run-info' });
   const statusLine = h('div.small.muted', { 'aria-live': 'polite' });
-  side.append(tunePanel, metricsPanel, eventsPanel, infoPanel);
+  const timing = timingPanel();
+  side.append(tunePanel, timing.panel, metricsPanel, eventsPanel, infoPanel);
 
   root.append(
     h('div.view-head', title, badges, h('span.spacer'), actions),
@@ -84,6 +86,7 @@ export async function mount(root, route) {
     for (const ev of detail.events || []) addEvent(ev, false);
     renderHeader();
     renderInfo();
+    if (detail.stage && detail.timing) timing.update(detail.timing);
   }
   if (sch && detail) state.schema = (sch.controllers || []).find((c) => c.type === detail.controller) || null;
   if (detail && FINISHED.has(detail.status)) { state.windowS = Infinity; windowSel.value = 'Infinity'; }
@@ -129,6 +132,7 @@ export async function mount(root, route) {
       case 'ack': onAck(msg); break;
       case 'error': onError(msg); break;
       case 'final': onFinal(msg); break;
+      case 'timing': timing.update(msg.timing); break;
       default: break;
     }
   }
@@ -207,6 +211,7 @@ export async function mount(root, route) {
     renderHeader();
     renderTune();
     renderMetrics(msg.metrics, msg.error);
+    if (state.run && state.run.stage && msg.timing) timing.update(msg.timing);
     state.force = true;
     root.dataset.final = msg.status;
     get(`/api/runs/${encodeURIComponent(id)}`).then((d) => {
@@ -559,6 +564,7 @@ export async function mount(root, route) {
     document.removeEventListener('keydown', onKey);
     if (ws) { ws.onclose = null; ws.onmessage = null; ws.onerror = null; try { ws.close(); } catch { /* closed */ } }
     for (const c of state.charts) c.u.destroy();
+    timing.destroy();
   };
 }
 

@@ -85,6 +85,9 @@ export async function mount(root, route) {
   const plant = sch.plant;
   if (!plant.defaults) plant.defaults = Object.fromEntries((plant.params || []).map((q) => [q.name, q.default]));
   const presets = sch.presets || [];
+  // The admin's stages (GET /api/stages): offered only when the server has some.
+  let stages = [];
+  try { stages = ((await get('/api/stages')).stages) || []; } catch { stages = []; }
 
   // Presets may spell out every plant value (canonical form): the form shows only real overrides.
   const fromPreset = (e) => {
@@ -95,6 +98,7 @@ export async function mount(root, route) {
   let exp = clone(DEFAULT_EXPERIMENT);
   let presetId = null;
   let pace = 'fast';
+  let stage = '';  // '' = the simulated stage
   const fromRun = route.query.get('from');
   if (fromRun) {
     try {
@@ -102,6 +106,7 @@ export async function mount(root, route) {
       exp = clone(run.config);
       exp.backend.plant = plantOverrides(exp.backend.plant, plant.defaults);
       pace = run.pace || 'fast';
+      if (exp.backend && exp.backend.type === 'stage') { stage = exp.backend.name || ''; exp.backend = { ...DEFAULT_EXPERIMENT.backend }; }
     } catch (e) { toast(`Run ${fromRun}: ${e.message}`, 'error'); }
   } else if (route.query.get('preset')) {
     const p = presets.find((x) => x.id === route.query.get('preset'));
@@ -213,8 +218,26 @@ export async function mount(root, route) {
     specs.clear();
     clear(body);
     renderPresets();
+    if (stages.length) body.append(stageSection());
     body.append(generalSection(), referenceSection(), disturbanceSection(), controllerSection(), plantSection(), advancedSection());
     onChange();
+  }
+
+  // Where the run goes: the simulated stage, or one of the admin's real stages (by name only:
+  // its address, device and limits live in the server's stages file).
+  function stageSection() {
+    const sel = h('select', { id: 'f-stage', 'aria-describedby': 'f-stage-help', on: { change: () => { readSimForm(); stage = sel.value; renderAll(); } } },
+      h('option', { value: '', selected: stage === '' }, 'Simulated stage (PLANT.md)'),
+      stages.map((s) => h('option', { value: s.name, selected: stage === s.name, disabled: !!s.run_id && stage !== s.name },
+        `${s.name} — ${s.backend}${s.description ? ` · ${s.description}` : ''}${s.run_id ? ` (busy: run #${s.run_id})` : ''}`)));
+    const cur = stages.find((s) => s.name === stage);
+    const lim = cur && cur.safety;
+    const help = cur
+      ? `Real stage: always realtime; u clamped to [${lim.u_min}, ${lim.u_max}] V, slew ≤ ${lim.max_slew} V/s, x window [${lim.x_min}, ${lim.x_max}] um, safe_u ${lim.safe_u} V within ${lim.ramp_time} s. Disturbances cannot be injected.`
+      : 'The simulated reference stage. Real stages come from the server\'s stages file.';
+    return h('section.panel', h('h2', 'Stage'),
+      h('div.form-grid', h('div.field', { dataset: { field: 'backend.name' } }, h('label', { for: 'f-stage' }, 'Stage'), sel,
+        h('div.small.muted', { id: 'f-stage-help' }, help), h('div.error'))));
   }
 
   function generalSection() {
@@ -357,6 +380,15 @@ export async function mount(root, route) {
 
   // ---- form <-> JSON ------------------------------------------------------------------------
   function readForm() {
+    const out = readSimForm();
+    if (stage) {
+      out.backend = { type: 'stage', name: stage };
+      out.disturbances = [];
+    }
+    return out;
+  }
+
+  function readSimForm() {
     const out = clone(exp);
     out.backend = out.backend || { type: 'sim' };
     out.backend.plant = {};
@@ -382,13 +414,13 @@ export async function mount(root, route) {
       }
       setPath(out, path, v);
     }
-    exp = out;
+    exp = clone(out);
     return out;
   }
 
   function onChange() {
     const e = readForm();
-    jsonPre.textContent = JSON.stringify({ ...e, pace }, null, 2);
+    jsonPre.textContent = JSON.stringify(stage ? e : { ...e, pace }, null, 2);
   }
 
   function validateAll() {
@@ -423,7 +455,7 @@ export async function mount(root, route) {
       banner.textContent = 'Some values are not valid; they are marked below. Nothing was sent.';
       return;
     }
-    const body = { ...readForm(), pace };
+    const body = stage ? readForm() : { ...readForm(), pace };  // a stage run is always realtime
     const buttons = root.querySelectorAll('button[type="submit"]');
     buttons.forEach((b) => { b.disabled = true; });
     try {
