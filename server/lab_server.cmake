@@ -48,5 +48,6 @@ target_compile_definitions(pealab_server PUBLIC BOOST_ASIO_NO_DEPRECATED BOOST_B
 target_sources(pealab_server PRIVATE
   stages/stage_registry.cpp
   stages/hardware_stage.cpp
+  stages/stage_io_factory.cpp
   runs/stage_run.cpp
 )

@@ -32,3 +32,13 @@ add_test(NAME e2e_dashboard
   WORKING_DIRECTORY ${E2E_DIR})
 # PROCESSORS 2: ctest -j 2 runs it alone, so the realtime run and the timings are not starved.
 set_tests_properties(e2e_dashboard PROPERTIES TIMEOUT 180 PROCESSORS 2)
+
+# Real stages in the dashboard: `pealab serve --stages` over `pealab plantd` (README "Real stages").
+add_test(NAME e2e_stages
+  COMMAND ${CMAKE_COMMAND} -E env
+    PEALAB_BIN=$<TARGET_FILE:pealab>
+    PEALAB_WEB_ROOT=${PROJECT_SOURCE_DIR}/web
+    PEALAB_E2E_OUT=${CMAKE_BINARY_DIR}/e2e-screenshots
+    ${NODE_EXECUTABLE} --test --test-reporter=spec ${E2E_DIR}/stages.test.mjs
+  WORKING_DIRECTORY ${E2E_DIR})
+set_tests_properties(e2e_stages PROPERTIES TIMEOUT 120 PROCESSORS 2)
