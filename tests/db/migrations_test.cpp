@@ -114,6 +114,52 @@ TEST(Migrations, UpgradeFromVersionOneKeepsRuns) {
   EXPECT_FALSE(run->suite_id);
 }
 
+// 0005 rebuilds runs and events (a wider CHECK): the rows, their traces and events survive
+// (foreign keys are off while it runs, so DROP TABLE runs cascades nowhere), and the new status
+// `faulted`, event kind `estop`, `stage` and `timing` columns work.
+TEST(Migrations, StagesRebuildKeepsTracesAndEvents) {
+  pealab::test::TempDb tmp;
+  const std::string path = tmp.path();
+  {
+    Connection c(path, true);
+    for (std::size_t i = 0; i < 4; ++i) {
+      c.exec_script("BEGIN;");
+      c.exec_script(kMigrations[i].sql);
+      c.exec_script(("PRAGMA user_version = " + std::to_string(i + 1) + "; COMMIT;").c_str());
+    }
+    c.exec_script(
+        "INSERT INTO runs (name, status, pace, controller, backend, config, dt, total_steps, created_at, version) "
+        "VALUES ('old', 'completed', 'fast', 'open_loop', 'sim', '{}', 0.0002, 10, '2026-01-01T00:00:00.000Z', '0.0.1');"
+        "INSERT INTO traces (run_id, idx, channel, dt, samples, data) VALUES (1, 0, 't', 0.0002, 1, x'0000000000000000');"
+        "INSERT INTO events (run_id, t, kind, payload, created_at) VALUES (1, NULL, 'status', '{}', '2026-01-01');");
+  }
+  RunStore store(path);
+  ASSERT_GE(store.schema_version(), 5);
+  EXPECT_EQ(store.channels(1).size(), 1u);
+  EXPECT_EQ(store.events(1).size(), 1u);
+  NewRun r;
+  r.name = "on a stage";
+  r.controller = "open_loop";
+  r.backend = "stage";
+  r.stage = "bench-1";
+  r.config_json = "{}";
+  const auto id = store.create_run(r);
+  ASSERT_TRUE(store.start_run(id));
+  store.append_event(id, std::nullopt, "estop", "{\"reason\":\"emergency stop\"}");
+  RunResult res;
+  res.status = "faulted";
+  res.error = "emergency stop";
+  res.metrics_json = "{}";
+  res.timing_json = "{\"overruns\":0}";
+  ASSERT_TRUE(store.save_result(id, res));
+  const auto row = store.get_run(id);
+  EXPECT_EQ(row->status, "faulted");
+  EXPECT_EQ(row->stage, "bench-1");
+  EXPECT_EQ(row->timing_json, "{\"overruns\":0}");
+  EXPECT_TRUE(is_terminal_status("faulted"));
+  EXPECT_EQ(store.remove_run(id), RemoveResult::kRemoved);
+}
+
 TEST(Migrations, RefusesANewerDatabase) {
   pealab::test::TempDb tmp;
   { Connection c(tmp.path(), true); c.exec_script("PRAGMA user_version = 999;"); }
