@@ -226,8 +226,15 @@ void RunManager::execute_stage(const std::shared_ptr<LiveRun>& run_ptr) {
   const std::atomic<bool> never{false};
   const auto dt_ns = static_cast<std::int64_t>(std::llround(cfg.dt * 1e9));
   // The measurement of a sample is waited for until shortly before the period ends, leaving time
-  // for the controller and the command (a fifth of the period, at least 20 us).
+  // for the controller and the command (a fifth of the period, at least 20 us). A sample that
+  // starts late (this thread was preempted; the loop catches up) still gets the same window from
+  // its actual start: a link loss is the far side not answering, never our own lateness.
   const std::int64_t margin_ns = std::max<std::int64_t>(dt_ns / 5, 20'000);
+  std::int64_t window_ns = std::max<std::int64_t>(dt_ns - margin_ns, 20'000);
+  // A udp stage's `reply_timeout` longer than that is the admin's choice of overruns over lost
+  // samples (e.g. a lockstep emulator on a loaded machine): each sample then waits that long.
+  if (stage.backend == "udp" && stage.udp.reply_timeout_s > 0)
+    window_ns = std::max(window_ns, static_cast<std::int64_t>(std::llround(stage.udp.reply_timeout_s * 1e9)));
   bool ramping = false;
   if (!started) exp.fault("the run was no longer queued");
 
@@ -235,8 +242,9 @@ void RunManager::execute_stage(const std::shared_ptr<LiveRun>& run_ptr) {
   const realtime::RealtimeLoop::Body body = [&](std::int64_t, std::int64_t deadline, std::int64_t& rtt) {
     const std::int64_t t0 = now_ns();
     figures->wake.add(t0 - (deadline - dt_ns));
+    const std::int64_t read_until = std::max(deadline - margin_ns, t0 + window_ns);
     if (ramping) {
-      hw->set_deadline(deadline - margin_ns);
+      hw->set_deadline(read_until);
       const bool done = hw->ramp_step();
       rtt = hw->last_round_trip_ns();
       if (rtt >= 0) figures->round_trip.add(rtt);
@@ -255,7 +263,7 @@ void RunManager::execute_stage(const std::shared_ptr<LiveRun>& run_ptr) {
     if (run.estop_requested()) hw->request_fault("emergency stop");
     if (run.stop_requested()) exp.stop();
     if (exp.status() == RunStatus::kRunning) {
-      hw->set_deadline(deadline - margin_ns);
+      hw->set_deadline(read_until);
       exp.advance(1);
       run.published_.store(exp.steps_done(), std::memory_order_release);
       rtt = hw->last_round_trip_ns();

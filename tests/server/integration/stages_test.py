@@ -46,8 +46,8 @@ class Plantd:
         self.lines = []  # (time.monotonic(), text)
         self.cv = threading.Condition()
         threading.Thread(target=self._drain, daemon=True).start()
-        time.sleep(0.3)  # the socket is bound
-        if self.proc.poll() is not None:
+        t, _ = self.wait_line(lambda l: "listening on" in l, 10)
+        if t is None or self.proc.poll() is not None:
             raise RuntimeError("plantd did not start: " + "".join(t for _, t in self.lines))
 
     def _drain(self):
@@ -117,8 +117,11 @@ class StagesTest(unittest.TestCase):
         self.port = free_udp_port()
         self.plantd = Plantd(self.port)
         self.addCleanup(self.plantd.stop)
+        # bench-eq: the same plantd, but each sample waits up to 0.2 s for its reply (overruns
+        # rather than lost samples on a loaded machine), so the lockstep run never skips one.
         self.stages_file = write_stages(self.dir, [stage_entry("bench-1", self.port),
-                                                   stage_entry("bench-2", free_udp_port())])
+                                                   stage_entry("bench-2", free_udp_port()),
+                                                   dict(stage_entry("bench-eq", self.port), reply_timeout=0.2)])
         self.server = harness.Server("--stages", self.stages_file, "--no-mlock", token=TOKEN).start()
         self.addCleanup(self.server.cleanup)
 
@@ -134,7 +137,7 @@ class StagesTest(unittest.TestCase):
 
     def test_lockstep_run_equals_the_simulation_bit_for_bit(self):
         exp = sine(1.5)
-        stage_id = self.start_stage_run(exp)
+        stage_id = self.start_stage_run(exp, "bench-eq")
         st, r = self.server.post("/api/runs", exp)
         self.assertEqual(st, 201, r)
         sim_id = r["id"]
@@ -142,17 +145,16 @@ class StagesTest(unittest.TestCase):
         sim_run = self.server.wait_status(sim_id, ("completed",), timeout=30)
         self.assertEqual(stage_run["status"], "completed", stage_run)
         self.assertEqual(stage_run["pace"], "realtime")
-        self.assertEqual(stage_run["stage"], "bench-1")
+        self.assertEqual(stage_run["stage"], "bench-eq")
         a, b = self.trace(stage_id), self.trace(sim_id)
         self.assertEqual(a["n"], b["n"])
         self.assertEqual(a["n"], 1700)
         for ch in ("x", "u", "e"):
-            i, j = a["channels"].index(ch), b["channels"].index(ch)
             # JSON numbers are printed round-trip exact: equal text = equal doubles.
-            self.assertEqual(a["columns"][i], b["columns"][j], f"channel {ch} differs")
+            self.assertEqual(a["columns"][ch], b["columns"][ch], f"channel {ch} differs")
         # x_true is unknown on hardware.
         st, xt = self.server.get(f"/api/runs/{stage_id}/trace?channels=x_true")
-        self.assertTrue(all(v is None for v in xt["columns"][1]))
+        self.assertTrue(all(v is None for v in xt["columns"]["x_true"]))
         timing = stage_run["timing"]
         for k in ("wake_latency_us", "exec_us", "round_trip_us"):
             self.assertEqual(set(timing[k]), {"p50", "p99", "max"})
@@ -183,7 +185,7 @@ class StagesTest(unittest.TestCase):
         # The last max_lost samples hold the last measurement; the ramp to safe_u was commanded.
         t = self.trace(run_id, "x")
         self.assertEqual(t["n"], run["samples"])
-        x = t["columns"][1]
+        x = t["columns"]["x"]
         self.assertEqual(len(set(x[-5:])), 1)
         self.assertGreaterEqual(run["timing"]["lost"], 5)
         self.assertEqual(run["timing"]["ramp"]["u_final"], 0.0)
@@ -209,6 +211,7 @@ class StagesTest(unittest.TestCase):
         acts = {a["stage"]: a for a in r["stages"]}
         self.assertEqual(acts["bench-1"]["run_id"], run_id)
         self.assertIn("unreachable", acts["bench-2"]["action"])  # nothing listens there
+        self.assertEqual(acts["bench-eq"]["action"], "safe_u commanded")  # idle, plantd answers
         run = self.server.wait_status(run_id, ("faulted", "completed", "stopped"), timeout=5)
         self.assertLess(time.monotonic() - t0, 3.0)
         self.assertEqual(run["status"], "faulted")
@@ -230,7 +233,7 @@ class StagesTest(unittest.TestCase):
             self.assertIn("only from the server's stages file", r["error"])
         st, r = self.server.post("/api/runs", on_stage(sine(), "bench-9"))
         self.assertEqual((st, r["field"]), (400, "backend.name"))
-        self.assertIn("bench-1, bench-2", r["error"])
+        self.assertIn("bench-1, bench-2, bench-eq", r["error"])
         st, r = self.server.post("/api/runs", dict(on_stage(sine()), disturbances=[{"time": 0.5, "amplitude": 1}]))
         self.assertEqual((st, r["field"]), (400, "disturbances"))
         st, r = self.server.post("/api/runs", dict(on_stage(sine()), pace="fast"))
