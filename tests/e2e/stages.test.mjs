@@ -51,13 +51,15 @@ test('a stage run from the form shows its Timing panel, and EMERGENCY STOP fault
   const options = await page.locator('#f-stage option').allTextContents();
   assert.ok(options.some((o) => o.startsWith('bench-1')), `stage choices: ${options}`);
   await page.selectOption('#f-stage', 'bench-1');
-  await page.fill('[data-path="duration"]', '20');
   await page.fill('[data-path="dt"]', '0.001');
   const json = await page.locator('details pre').textContent();
   assert.match(json, /"type": "stage"/);
   assert.doesNotMatch(json, /"pace"/);
   await page.click('#start-run');
-  await page.waitForFunction(() => /^#\/live\/\d+$/.test(location.hash));
+  await page.waitForFunction(() => /^#\/live\/\d+$/.test(location.hash) || document.querySelector('.form-banner').textContent)
+    .catch(() => {});
+  const hash = await page.evaluate(() => location.hash);
+  if (!/^#\/live\/\d+$/.test(hash)) assert.fail(`the form did not start the run: ${await page.locator('.form-banner').textContent()}`);
   const id = Number((await page.evaluate(() => location.hash)).split('/').pop());
   const run = await A.get(`/api/runs/${id}`);
   assert.equal(run.stage, 'bench-1');
