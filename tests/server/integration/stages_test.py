@@ -264,6 +264,28 @@ class StagesTest(unittest.TestCase):
         self.assertEqual(self.server.wait_status(second, ("completed",), timeout=10)["status"], "completed")
 
 
+class ShutdownTest(unittest.TestCase):
+    def test_sigterm_ramps_the_stage_and_stores_the_run_stopped_with_its_reason(self):
+        d = tempfile.mkdtemp(prefix="pealab-stages-")
+        port = free_udp_port()
+        plantd = Plantd(port)
+        self.addCleanup(plantd.stop)
+        stages = write_stages(d, [stage_entry("bench-1", port)])
+        server = harness.Server("--stages", stages, "--no-mlock", db_dir=d).start()
+        st, r = server.post("/api/runs", on_stage(sine(10.0)))
+        self.assertEqual(st, 201, r)
+        server.wait_status(r["id"], ("running",))
+        time.sleep(0.5)
+        self.assertEqual(server.stop(signal.SIGTERM), 0)
+        again = harness.Server("--stages", stages, "--no-mlock", db_dir=d).start()
+        self.addCleanup(again.cleanup)
+        st, run = again.get(f"/api/runs/{r['id']}")
+        self.assertEqual(run["status"], "stopped", run)
+        self.assertIn("shut down", run["reason"])
+        self.assertEqual(run["timing"]["ramp"]["u_final"], 0.0)
+        self.assertGreater(run["samples"], 0)
+
+
 class WatchdogTest(unittest.TestCase):
     def test_kill9_of_the_server_leaves_plantd_safe_within_its_watchdog(self):
         d = tempfile.mkdtemp(prefix="pealab-stages-")

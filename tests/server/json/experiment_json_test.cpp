@@ -30,6 +30,16 @@ ConfigError error_for(const json& patch) {
   return ConfigError("<none>", "parsed without error");
 }
 
+// The field of the error a document gives under `lim` ("" when it parses).
+std::string error_for_limits(const json& j, const ParseLimits& lim) {
+  try {
+    parse_experiment(j, lim);
+  } catch (const ConfigError& e) {
+    return e.field();
+  }
+  return "";
+}
+
 TEST(ExperimentJson, ExampleFromTheIssueParses) {
   const ExperimentConfig c = parse_experiment(kExample);
   EXPECT_EQ(c.name, "sine 10 Hz");
@@ -179,6 +189,58 @@ TEST(ExperimentJson, DeepNestingIsAnErrorNotACrash) {
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.field(), "name");
   }
+}
+
+
+// A stage is chosen by name only; everything else about it comes from the server's stages file.
+TEST(ExperimentJson, StageBackendIsANameOnly) {
+  ParseLimits lim;
+  lim.stages = {"bench-1", "bench-2"};
+  json j = kExample;
+  j.erase("disturbances");
+  j["backend"] = {{"type", "stage"}, {"name", "bench-2"}};
+  const ExperimentConfig c = parse_experiment(j, lim);
+  EXPECT_EQ(c.backend.type, "stage");
+  EXPECT_EQ(c.backend.stage, "bench-2");
+  const json back = to_json(c);
+  EXPECT_EQ(back["backend"], (json{{"type", "stage"}, {"name", "bench-2"}}));
+  EXPECT_EQ(parse_experiment(back, lim).backend.stage, "bench-2");  // the stored form parses again
+  for (const char* f : {"address", "device", "safety", "limits", "plant", "noise_std"}) {
+    json k = j;
+    k["backend"][f] = 1;
+    try {
+      parse_experiment(k, lim);
+      ADD_FAILURE() << f << " accepted";
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(e.field(), std::string("backend.") + f);
+      EXPECT_NE(std::string(e.what()).find("only from the server's stages file"), std::string::npos);
+    }
+  }
+  j["backend"]["name"] = "bench-9";
+  try {
+    parse_experiment(j, lim);
+    ADD_FAILURE() << "unknown stage accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.field(), "backend.name");
+    EXPECT_NE(std::string(e.what()).find("(configured: bench-1, bench-2)"), std::string::npos);
+  }
+  j["backend"]["name"] = "bench-1";
+  j["disturbances"] = json::array({{{"time", 1.0}, {"amplitude", 1.0}}});
+  EXPECT_THROW(parse_experiment(j, lim), ConfigError);
+  j.erase("disturbances");
+  j["realtime"] = {{"max_consecutive_overruns", 3}};
+  EXPECT_EQ(parse_experiment(j, lim).realtime.max_consecutive_overruns, 3);
+  j["realtime"] = {{"max_consecutive_overruns", -1}};
+  EXPECT_EQ(error_for_limits(j, lim), "realtime.max_consecutive_overruns");
+}
+
+TEST(ExperimentJson, NoStagesConfiguredMeansNoStageRuns) {
+  json j = kExample;
+  j["backend"] = {{"type", "stage"}, {"name", "bench-1"}};
+  EXPECT_EQ(error_for_limits(j, {}), "backend.name");
+  json k = kExample;
+  k["realtime"] = {{"max_consecutive_overruns", 3}};
+  EXPECT_EQ(error_for_limits(k, {}), "realtime");  // the simulator has no real-time loop
 }
 
 }  // namespace
