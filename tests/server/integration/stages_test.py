@@ -254,11 +254,20 @@ class StagesTest(unittest.TestCase):
         self.assertEqual(bench["run_id"], first)
         self.assertEqual(bench["safety"]["u_max"], 10.0)
         self.assertEqual(bench["address"], f"127.0.0.1:{self.port}")
+        # Live tuning reaches the real-time loop through its mailbox, and is stored as an event.
+        self.server.wait_status(first, ("running",))
+        st, r = self.server.request("PATCH", f"/api/runs/{first}/params", {"kp": 0.5})
+        self.assertEqual(st, 200, r)
+        self.assertEqual(r["applied"], {"kp": 0.5})
+        st, r = self.server.request("PATCH", f"/api/runs/{first}/params", {"kp": -5})
+        self.assertEqual((st, r["field"]), (400, "kp"))
         # Stop ramps and stores it as stopped with its reason; then the stage is free again.
         st, r = self.server.post(f"/api/runs/{first}/stop")
         self.assertEqual(st, 202)
         run = self.server.wait_status(first, ("stopped",), timeout=5)
         self.assertEqual(run["reason"], "requested")
+        params = [e for e in run["events"] if e["kind"] == "param"]
+        self.assertEqual([(e["payload"]["name"], e["payload"]["value"]) for e in params], [("kp", 0.5)])
         self.assertEqual(run["timing"]["ramp"]["u_final"], 0.0)
         second = self.start_stage_run(sine(0.3))
         self.assertEqual(self.server.wait_status(second, ("completed",), timeout=10)["status"], "completed")
