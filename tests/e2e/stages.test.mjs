@@ -26,7 +26,7 @@ before(async () => {
   const dir = fs.mkdtempSync(path.join(os.tmpdir(), 'pealab-e2e-stages-'));
   const file = path.join(dir, 'stages.json');
   fs.writeFileSync(file, JSON.stringify({ stages: [{
-    name: 'bench-1', backend: 'udp', address: `127.0.0.1:${port}`, description: 'plantd lockstep',
+    name: 'bench-1', backend: 'udp', address: `127.0.0.1:${port}`, description: 'plantd lockstep', reply_timeout: 0.2,  // overruns, not lost samples, on a loaded machine
     safety: { u_min: 0, u_max: 10, max_slew: 1e6, x_min: -1, x_max: 16, safe_u: 0, ramp_time: 0.05 },
   }] }));
   server = await startServer({ outDir: OUT, name: 'server-stages', external: false, extraArgs: ['--stages', file, '--no-mlock'] });

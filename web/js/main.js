@@ -107,7 +107,7 @@ async function pollStages() {
 estopBtn.addEventListener('click', async () => {
   estopBtn.disabled = true;
   try {
-    const r = await post('/api/estop');
+    const r = await post('/api/estop', {});  // a JSON body: POSTs must say Content-Type: application/json
     toast(`Emergency stop: ${(r.stages || []).map((x) => `${x.stage}: ${x.action}`).join('; ') || 'no stage'}`, 'error');
   } catch (e) {
     toast(`Emergency stop failed: ${e.message}`, 'error');
