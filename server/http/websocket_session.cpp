@@ -240,6 +240,10 @@ void WebSocketSession::pump(bool tick) {
                      .dump(),
                  Kind::kStatus);
   }
+  if (live_->on_stage() && ticks_ % 8 == 0) {  // a stage run's live Timing panel, ~4 times a second
+    Json timing = live_->live_timing();
+    if (!timing.is_null()) enqueue_text(Json{{"type", "timing"}, {"timing", std::move(timing)}}.dump());
+  }
   if (state == runs::LiveState::kDone && cursor_ >= live_->published()) {
     if (auto f = live_->final_result())
       send_final(f->status, f->metrics, f->error ? Json(*f->error) : Json(nullptr), f->timing);
@@ -347,7 +351,10 @@ void WebSocketSession::pump_stored() {
       if (!row) return self->do_close();
       Json metrics = nullptr;
       if (row->metrics_json) metrics = Json::parse(*row->metrics_json, nullptr, false);
-      self->send_final(row->status, metrics, row->error ? Json(*row->error) : Json(nullptr), nullptr);
+      Json timing = nullptr;  // a stage run's real-time figures
+      if (row->timing_json) timing = Json::parse(*row->timing_json, nullptr, false);
+      if (timing.is_discarded()) timing = nullptr;
+      self->send_final(row->status, metrics, row->error ? Json(*row->error) : Json(nullptr), std::move(timing));
     });
   };
   if (!ctx_->light) return job();
