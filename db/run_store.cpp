@@ -48,11 +48,11 @@ void from_le_bytes(const std::byte* p, std::size_t n_values, std::vector<double>
 // Fixed SQL texts, so each is prepared once per connection.
 const std::string kRunColumns =
     "id, name, scenario, status, pace, controller, backend, config, dt, total_steps, steps_done, created_at, "
-    "started_at, finished_at, metrics, error, version, suite_id, finals, events_dropped";
+    "started_at, finished_at, metrics, error, version, suite_id, finals, events_dropped, plugin_file, plugin_sha256";
 // The list view needs no config (it can be megabytes): NULL in its place.
 const std::string kListColumns =
     "id, name, scenario, status, pace, controller, backend, NULL, dt, total_steps, steps_done, created_at, "
-    "started_at, finished_at, metrics, error, version, suite_id, finals, events_dropped";
+    "started_at, finished_at, metrics, error, version, suite_id, finals, events_dropped, plugin_file, plugin_sha256";
 
 bool file_system_read_only(const std::string& path) {
   struct statvfs vfs {};
@@ -83,6 +83,8 @@ RunRow read_run(const Statement& s) {
   r.suite_id = s.opt_int64(17);
   r.finals_json = s.opt_text(18);
   r.events_dropped = s.int64(19);
+  r.plugin_file = s.opt_text(20);
+  r.plugin_sha256 = s.opt_text(21);
   return r;
 }
 
@@ -406,8 +408,9 @@ void RunStore::insert_event(Connection& c, std::int64_t run_id, std::optional<do
 std::int64_t RunStore::insert_run(Connection& c, const NewRun& r) {
   static const std::string sql =
       std::string("INSERT INTO runs (name, scenario, status, pace, controller, backend, config, dt, total_steps, "
-                  "created_at, version, suite_id) VALUES (?1, ?2, 'queued', ?3, ?4, ?5, ?6, ?7, ?8, ") +
-      kNow + ", ?9, ?10)";
+                  "created_at, version, suite_id, plugin_file, plugin_sha256) VALUES (?1, ?2, 'queued', ?3, ?4, ?5, ?6, ?7, "
+                  "?8, ") +
+      kNow + ", ?9, ?10, ?11, ?12)";
   c.prepare(sql)
       .bind(1, r.name)
       .bind(2, r.scenario)
@@ -419,6 +422,8 @@ std::int64_t RunStore::insert_run(Connection& c, const NewRun& r) {
       .bind(8, r.total_steps)
       .bind(9, options_.version)
       .bind(10, r.suite_id)
+      .bind(11, r.plugin_file)
+      .bind(12, r.plugin_sha256)
       .exec();
   const std::int64_t id = c.last_insert_rowid();
   insert_event(c, id, std::nullopt, "status", status_payload("queued", std::nullopt));

@@ -53,6 +53,8 @@ struct NewRun {
   double dt = 2e-4;           ///< s
   std::int64_t total_steps = 0;
   std::optional<std::int64_t> suite_id;
+  std::optional<std::string> plugin_file;    ///< controller plugin the run uses (nullopt: built in)
+  std::optional<std::string> plugin_sha256;  ///< hex SHA-256 of plugin_file
 };
 
 /// One stored run (a row of `runs`).
@@ -65,6 +67,7 @@ struct RunRow {
   std::int64_t total_steps = 0, steps_done = 0;
   std::optional<std::int64_t> suite_id;
   std::int64_t events_dropped = 0;  ///< events beyond the per-run cap, not stored
+  std::optional<std::string> plugin_file, plugin_sha256;  ///< controller plugin (nullopt: built in)
 };
 
 /// One stored event (a row of `events`).

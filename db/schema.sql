@@ -35,7 +35,9 @@ CREATE TABLE runs (
   version     TEXT    NOT NULL,               -- pealab version that ran it
   suite_id    INTEGER REFERENCES suites (id) ON DELETE SET NULL,
   finals      TEXT,                           -- JSON {"name": number} computed at the end, or NULL
-  events_dropped INTEGER NOT NULL DEFAULT 0   -- events not stored (beyond the per-run cap)
+  events_dropped INTEGER NOT NULL DEFAULT 0,  -- events not stored (beyond the per-run cap)
+  plugin_file   TEXT,                         -- controller plugin (.so) the run used, NULL when built in
+  plugin_sha256 TEXT                          -- hex SHA-256 of that file
 );
 CREATE INDEX runs_by_created ON runs (created_at);
 CREATE INDEX runs_by_status ON runs (status);

@@ -15,6 +15,7 @@ configure_file(presets/tuned_presets.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/tuned_pr
 
 add_library(pealab_server STATIC
   json/experiment_json.cpp
+  json/experiment_schema.cpp
   json/trace_csv.cpp
   cli/run_command.cpp
   cli/serve_command.cpp
@@ -24,11 +25,13 @@ add_library(pealab_server STATIC
   json/suite_json.cpp
   suite/suite_runner.cpp
   presets/presets.cpp
+  plugins/sha256.cpp
+  plugins/plugin_loader.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/tuned_presets.cpp
 )
 target_include_directories(pealab_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 include(lab_server.cmake)
-target_link_libraries(pealab_server PUBLIC pealab_core pealab_db nlohmann_json::nlohmann_json CLI11::CLI11 Threads::Threads)
+target_link_libraries(pealab_server PUBLIC pealab_core pealab_db nlohmann_json::nlohmann_json CLI11::CLI11 Threads::Threads ${CMAKE_DL_LIBS})
 target_compile_definitions(pealab_server PUBLIC PEALAB_VERSION="${PROJECT_VERSION}")
 
 add_executable(pealab main.cpp)

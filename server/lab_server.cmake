@@ -37,6 +37,7 @@ target_sources(pealab_server PRIVATE
   hil/comedi_stage_io.cpp
   cli/plantd_command.cpp
   cli/bench_realtime_command.cpp
+  api/param_result.cpp
   ${PEALAB_OPENAPI_CPP}
 )
 target_link_libraries(pealab_server PUBLIC Boost::headers spdlog::spdlog PkgConfig::MATIO PkgConfig::COMEDI)

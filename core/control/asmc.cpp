@@ -24,6 +24,28 @@ constexpr std::array<ParamSpec, Asmc::kParamCount> kSchema{{
 }};
 constexpr std::array<std::string_view, Asmc::kInternalCount> kNames{"x_n", "e_p", "sigma2", "k_s_hat", "u_n",
                                                                     "v_hat"};
+constexpr std::array<SignalSpec, Asmc::kInternalCount> kSignals{{
+    {"x_n", "um", "", "nominal model position"},
+    {"e_p", "um", "", "error to the nominal model e_p = x - x_n"},
+    {"sigma2", "um/s", "", "sliding variable sigma2 = e_p' + lambda2 e_p"},
+    {"k_s_hat", "um/s^2", "adapt", "adaptive switching gain"},
+    {"u_n", "-", "", "nominal servo input u_n, eq. (47)"},
+    {"v_hat", "um/s", "", "filtered velocity estimate"},
+}};
+constexpr std::array<TuneDim, 8> kTuning{{
+    {"k_p", 1.0, 1e7, true},
+    {"k_v", 0.1, 1e4, true},
+    {"lambda2", 1.0, 1e4, true},
+    {"k_c", 1e-2, 1e5, true},
+    {"k_s", 1e-3, 1e5, true},
+    {"epsilon", 1e-3, 1e4, true},
+    {"k_s_rate", 1e-3, 1e6, true},
+    {"v_bandwidth_hz", 50.0, 2500.0, true},
+}};
+const ControllerRegistrar kRegistrar{{
+    {"asmc", "ASMC", "adaptive sliding mode control with a nominal-model servo (eq. 47, Section 5.1.2)",
+     kSchema, kSignals, kTuning, {}, nullptr, 2},
+    &make_controller_of<Asmc>}};
 }  // namespace
 
 ParamSchema Asmc::param_schema() noexcept { return kSchema; }

@@ -1,11 +1,20 @@
 #pragma once
 // Controller interface (ARCHITECTURE.md): reset() in setup, step() in the loop, internals() for
 // traces, set_param() for live tuning. The loop that calls step() owns timing.
+//
+// Each controller type is described once by a ControllerDescriptor (type, label, schema,
+// cross-field rule, signals, tuning space, presets, factory) registered from its own source file
+// with a ControllerRegistrar; the JSON edge, the API, the CLI, tuning, the suite and the
+// dashboard all read the registry (controller_registry()) instead of keeping lists.
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <deque>
+#include <functional>
 #include <memory>
+#include <optional>
 #include <span>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -39,11 +48,15 @@ class Controller {
   virtual double step(const Measurement& y, const Setpoint& r) noexcept = 0;
   /// Real-time: current values of the internal signals (same order as internal_names()).
   virtual std::span<const double> internals() const noexcept = 0;
+  /// Why the controller failed (a plugin threw), or nullptr. A failed controller's run ends as
+  /// `failed` with this reason rather than `diverged`.
+  virtual const char* fault() const noexcept { return nullptr; }
 
   /// Current parameter values (schema order).
   std::span<const double> params() const noexcept { return params_; }
   /// Live tuning: sets parameter `index` if in range; returns false (and changes nothing) otherwise.
-  /// Real-time safe; derived quantities are refreshed by `on_params_changed()`.
+  /// Real-time safe; derived quantities are refreshed by `on_params_changed()`. Cross-field rules
+  /// (ControllerDescriptor::validate) are checked by the caller on the whole new vector first.
   bool set_param(std::size_t index, double value) noexcept {
     const auto s = schema();
     if (index >= s.size() || !param_in_range(s[index], value)) return false;
@@ -62,21 +75,113 @@ class Controller {
   std::vector<double> params_;  // sized once at construction
 };
 
-/// Everything the registry knows about one controller type.
-struct ControllerInfo {
-  std::string_view type;
+/// One internal signal of a controller: trace channel name, unit, and the live chart it is drawn
+/// in ("u" = control input, "adapt" = adaptation, "" = the "more channels" picker; see
+/// chart_groups()). `right_axis` puts it on the chart's second y axis.
+struct SignalSpec {
+  std::string_view name;
+  std::string_view unit;
+  std::string_view group;
+  std::string_view help;
+  bool right_axis = false;
+};
+
+/// One searched parameter of `pealab tune`: schema name and search range; `log` = log-uniform.
+struct TuneDim {
+  std::string_view name;
+  double lo, hi;
+  bool log;
+};
+
+/// One named value of a preset.
+struct PresetValue {
+  std::string_view name;
+  double value;
+};
+/// A named parameter set beyond the schema defaults ("paper" is always the defaults); values not
+/// named keep their default.
+struct PresetSpec {
+  std::string_view name;
+  std::string_view help;
+  std::span<const PresetValue> values;
+};
+
+/// Cross-field rule over a full value vector (schema order), e.g. u_min < u_max. Returns the
+/// parameter at fault and a message, or nullopt. Per-parameter ranges are checked before.
+using ParamValidator = std::optional<ParamError> (*)(std::span<const double> values);
+
+/// What every controller type describes of itself, apart from how it is built.
+struct ControllerText {
+  std::string_view type;         ///< registry name: lower case letters, digits, '_'
   std::string_view label;        ///< human name, e.g. "PID+DOB"
   std::string_view description;  ///< one line, cites the paper's equations
   ParamSchema schema;
-  std::span<const std::string_view> internal_names;
-  std::unique_ptr<Controller> (*create)(std::span<const double> params);
+  std::span<const SignalSpec> signals;  ///< internals(), in order
+  std::span<const TuneDim> tuning;      ///< `pealab tune` search space (empty: not tunable)
+  std::span<const PresetSpec> presets;  ///< beyond "paper" (the defaults)
+  ParamValidator validate = nullptr;    ///< cross-field rule (nullptr: none)
+  int order = 100;                      ///< listing order (Table 2's columns first)
 };
 
-/// All registered controller types (open_loop first).
-std::span<const ControllerInfo> controller_registry() noexcept;
+/// The registry entry of one controller type.
+struct ControllerDescriptor : ControllerText {
+  /// Builds an instance from a checked value vector (use create_controller(), which checks).
+  std::function<std::unique_ptr<Controller>(std::span<const double>)> create;
+  std::string plugin_file;    ///< shared library it came from ("" = built in)
+  std::string plugin_sha256;  ///< hex SHA-256 of that file
+};
+using ControllerInfo = ControllerDescriptor;  ///< the older name
+
+/// All registered controller types, in `order` (open_loop first). Registration happens at static
+/// initialisation (built-ins) and at start-up (plugins), before any run: not thread-safe.
+const std::deque<ControllerDescriptor>& controller_registry() noexcept;
 /// The registry entry for `type`, or nullptr.
-const ControllerInfo* find_controller(std::string_view type) noexcept;
+const ControllerDescriptor* find_controller(std::string_view type) noexcept;
 /// Schema defaults of `info` (the paper's Table 1 values for the paper's controllers).
-std::vector<double> default_params(const ControllerInfo& info);
+std::vector<double> default_params(const ControllerText& info);
+
+/// Problems of a descriptor (empty type, bad names, defaults out of range, a tuning dimension or
+/// preset naming no parameter, defaults failing validate()...), or nullopt when it is sound.
+std::optional<std::string> check_descriptor(const ControllerText& d);
+/// Adds a descriptor; throws std::invalid_argument naming the problem (check_descriptor, a
+/// duplicate type). Returns the stored entry.
+const ControllerDescriptor& register_controller(ControllerDescriptor d);
+/// Problems met by ControllerRegistrar at static initialisation (a test asserts none).
+const std::vector<std::string>& registration_errors() noexcept;
+
+/// The one parameter check: ranges (check_ranges) then the type's cross-field rule. Used by the
+/// JSON edge, live tuning (current values with the change applied), the CLI and create_controller.
+std::optional<ParamError> check_controller_params(const ControllerText& d, std::span<const double> values);
+/// Checks `values` (empty = defaults) and builds the controller; throws std::invalid_argument
+/// "controller.params.<field>: message" when the check fails.
+std::unique_ptr<Controller> create_controller(const ControllerDescriptor& d, std::span<const double> values);
+
+/// Registers a built-in from its own source file: `const ControllerRegistrar kReg{{...}};`.
+struct ControllerRegistrar {
+  explicit ControllerRegistrar(ControllerDescriptor d) noexcept;
+};
+
+/// The factory of a built-in whose constructor takes the value span.
+template <class C>
+std::unique_ptr<Controller> make_controller_of(std::span<const double> params) {
+  return std::make_unique<C>(params);
+}
+
+/// The fixed trace channels every run records (before the controller's signals), with units and
+/// live chart groups.
+std::span<const SignalSpec> fixed_channels() noexcept;
+
+/// A live chart: key (SignalSpec::group), title, subtitle and y-axis label.
+struct ChartGroup {
+  std::string_view key;
+  std::string_view title;
+  std::string_view subtitle;
+  std::string_view unit;
+};
+/// The live view's charts, in display order.
+std::span<const ChartGroup> chart_groups() noexcept;
+
+/// The u_min < u_max rule shared by controllers with an actuator range (indices into the schema).
+std::optional<ParamError> check_u_range(std::span<const double> v, std::size_t u_min, std::size_t u_max);
 
 }  // namespace pealab

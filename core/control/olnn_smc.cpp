@@ -29,6 +29,43 @@ constexpr std::array<ParamSpec, OlnnSmc::kParamCount> kSchema{{
 constexpr std::array<std::string_view, OlnnSmc::kInternalCount> kNames{
     "u_nn",    "u_smc",   "k_s_hat", "c_hat",   "w_hat_1", "w_hat_2", "w_hat_3", "w_hat_4",
     "w_hat_5", "w_hat_6", "w_hat_7", "w_hat_8", "sigma",   "u_hat",   "u_f"};
+constexpr std::array<SignalSpec, OlnnSmc::kInternalCount> kSignals{{
+    {"u_nn", "V", "u", "network part -W_hat Phi(x) of eq. (44)"},
+    {"u_smc", "V", "u", "sliding-mode part of eq. (44)"},
+    {"k_s_hat", "V", "adapt", "adaptive switching gain, eq. (43)"},
+    {"c_hat", "V s^2/um", "adapt", "estimate c_hat ~ 1/b_m, eqs. (12)-(17)", true},
+    {"w_hat_1", "-", "", "network weight 1, eq. (17)"},
+    {"w_hat_2", "-", "", "network weight 2"},
+    {"w_hat_3", "-", "", "network weight 3"},
+    {"w_hat_4", "-", "", "network weight 4"},
+    {"w_hat_5", "-", "", "network weight 5"},
+    {"w_hat_6", "-", "", "network weight 6"},
+    {"w_hat_7", "-", "", "network weight 7"},
+    {"w_hat_8", "-", "", "network weight 8"},
+    {"sigma", "um/s", "", "sliding variable sigma = lambda e + e', eq. (28)"},
+    {"u_hat", "V", "", "network estimate of the filtered input, eq. (15)"},
+    {"u_f", "V", "", "filtered applied input Q u, eq. (9)"},
+}};
+constexpr std::array<TuneDim, 13> kTuning{{
+    {"gamma", 1.0 / (2.0 * 3.14159265358979323846 * 2000.0), 1.0 / (2.0 * 3.14159265358979323846 * 10.0), true},
+    {"mu", 1e-2, 100.0, true},
+    {"nu", 1e-3, 1e3, true},
+    {"rho", 1.0, 9000.0, true},  // Euler stability of eq. (17): rho dt < 2
+    {"lambda", 0.1, 1e4, true},
+    {"k_sigma", 1e-5, 0.2, true},
+    {"k_alpha", 0.0, 1.0, false},
+    {"alpha", 1e-4, 1e3, true},
+    {"delta", 1e-4, 0.1, true},
+    {"c_hat0", 0.0, 1e-4, false},
+    {"k_s0", 1e-5, 1.0, true},
+    {"v_bandwidth_hz", 50.0, 2500.0, true},
+    {"accel_scale", 1e-4, 1.0, true},
+}};
+std::optional<ParamError> validate(std::span<const double> v) { return check_u_range(v, OlnnSmc::kUMin, OlnnSmc::kUMax); }
+const ControllerRegistrar kRegistrar{{
+    {"olnn_smc", "OLNN-SMC", "online neural network (eqs. 8-17) + adaptive sliding mode (eqs. 28, 43, 44)",
+     kSchema, kSignals, kTuning, {}, &validate, 3},
+    &make_controller_of<OlnnSmc>}};
 }  // namespace
 
 ParamSchema OlnnSmc::param_schema() noexcept { return kSchema; }

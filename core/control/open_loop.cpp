@@ -11,4 +11,11 @@ constexpr std::array<ParamSpec, OpenLoop::kParamCount> kSchema{{
 
 ParamSchema OpenLoop::param_schema() noexcept { return kSchema; }
 
+namespace {
+const ControllerRegistrar kRegistrar{{
+    {"open_loop", "Open loop", "u = xd k/a: static inverse of the identified DC gain (no feedback)",
+     kSchema, {}, {}, {}, nullptr, 0},
+    &make_controller_of<OpenLoop>}};
+}  // namespace
+
 }  // namespace pealab

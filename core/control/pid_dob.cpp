@@ -18,6 +18,28 @@ constexpr std::array<ParamSpec, PidDob::kParamCount> kSchema{{
     {"u_max", "V", 10.0, -1000.0, 1000.0, "actuator range high end (anti-windup, DOB input)"},
 }};
 constexpr std::array<std::string_view, PidDob::kInternalCount> kNames{"u_pid", "d_hat", "e_int", "v_hat"};
+
+constexpr std::array<SignalSpec, PidDob::kInternalCount> kSignals{{
+    {"u_pid", "V", "", "PID part of the command, eq. (46)"},
+    {"d_hat", "V", "", "input-referred disturbance estimate Q Gn^-1 y - Q u, eq. (45)"},
+    {"e_int", "V", "", "integrator state (with anti-windup clamp)"},
+    {"v_hat", "um/s", "", "filtered velocity estimate"},
+}};
+// Ranges: wide enough to hold every sensible gain of these loops on a stage with
+// a ~ 3e4 um/(V s^2) at 5 kHz, bounded where a gain beyond would be unstable for sure.
+constexpr std::array<TuneDim, 5> kTuning{{
+    {"kp", 1e-3, 100.0, true},
+    {"ki", 1.0, 1e6, true},
+    {"kd", 1e-7, 0.1, true},
+    {"q_bandwidth_hz", 10.0, 1000.0, true},
+    {"v_bandwidth_hz", 50.0, 2500.0, true},
+}};
+std::optional<ParamError> validate(std::span<const double> v) { return check_u_range(v, PidDob::kUMin, PidDob::kUMax); }
+
+const ControllerRegistrar kRegistrar{{
+    {"pid_dob", "PID+DOB", "PID (eq. 46) with a disturbance observer on the identified model (eq. 45, Section 5.1.1)",
+     kSchema, kSignals, kTuning, {}, &validate, 1},
+    &make_controller_of<PidDob>}};
 }  // namespace
 
 ParamSchema PidDob::param_schema() noexcept { return kSchema; }

@@ -20,7 +20,8 @@ const char* to_string(RunStatus s) noexcept {
 
 namespace {
 std::vector<std::string> channel_names(const Controller& c) {
-  std::vector<std::string> names{"t", "xd", "x", "x_true", "u", "e", "d"};
+  std::vector<std::string> names;
+  for (const auto& f : fixed_channels()) names.emplace_back(f.name);  // kFixedChannels of them
   for (auto n : c.internal_names()) names.emplace_back(n);
   return names;
 }
@@ -28,10 +29,7 @@ std::vector<std::string> channel_names(const Controller& c) {
 std::unique_ptr<Controller> make_controller(const ControllerConfig& cc) {
   const ControllerInfo* info = find_controller(cc.type);
   if (!info) throw std::invalid_argument("unknown controller type '" + cc.type + "'");
-  if (cc.params.empty()) return info->create(default_params(*info));
-  if (cc.params.size() != info->schema.size())
-    throw std::invalid_argument("controller params do not match the schema of '" + cc.type + "'");
-  return info->create(cc.params);
+  return create_controller(*info, cc.params);  // the one parameter check (ranges + cross-field rule)
 }
 
 std::unique_ptr<Backend> make_backend(const BackendConfig& bc) {

@@ -6,7 +6,7 @@ namespace pealab {
 
 namespace {
 Scenario sine(const std::string& id, const std::string& title, double f, double duration) {
-  Scenario s{id, title, {}};
+  Scenario s{id, title, {}, title.substr(5)};  // "sine 1 Hz" -> "1 Hz"
   auto& c = s.config;
   c.name = title;
   c.scenario = id;
@@ -28,7 +28,7 @@ std::vector<Scenario> paper_scenarios() {
   v.push_back(sine("sine_1hz", "sine 1 Hz", 1.0, 5.0));
   v.push_back(sine("sine_2hz", "sine 2 Hz", 2.0, 5.0));
   v.push_back(sine("sine_10hz", "sine 10 Hz", 10.0, 5.0));
-  Scenario h{"hybrid_2+5hz", "hybrid 2+5 Hz with input step", {}};
+  Scenario h{"hybrid_2+5hz", "hybrid 2+5 Hz with input step", {}, "Hybrid"};
   auto& c = h.config;
   c.name = h.title;
   c.scenario = h.id;

@@ -12,6 +12,7 @@ struct Scenario {
   std::string id;     ///< "sine_0.1hz", "sine_1hz", "sine_2hz", "sine_10hz", "hybrid_2+5hz"
   std::string title;  ///< human title
   ExperimentConfig config;  ///< controller = open_loop; metrics = the steady window of PLANT.md §4
+  std::string label;  ///< short column label as Table 2 prints it: "0.1 Hz", ..., "Hybrid"
 };
 
 /// The four sines (offset 5 um, amplitude 2 um; 0.1 Hz for 30 s, others 5 s) and the hybrid

@@ -80,11 +80,10 @@ double ranking_value(const SuiteRow& r) {
   return r.scenario == kHybridId ? r.metrics.e_max : r.metrics.e_rms;
 }
 
-const char* label(std::string_view type) {
-  if (type == "pid_dob") return "PID+DOB";
-  if (type == "asmc") return "ASMC";
-  if (type == "olnn_smc") return "OLNN-SMC";
-  return "open loop";
+// The registry's label (one definition per controller).
+std::string label(std::string_view type) {
+  const ControllerInfo* info = find_controller(type);
+  return info ? std::string(info->label) : std::string(type);
 }
 }  // namespace
 

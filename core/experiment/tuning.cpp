@@ -15,41 +15,6 @@
 namespace pealab {
 
 namespace {
-// Ranges: wide enough to hold every sensible gain of these loops on a stage with
-// a ~ 3e4 um/(V s^2) at 5 kHz, bounded where a gain beyond would be unstable for sure.
-constexpr std::array<TuneDim, 5> kPidDob{{
-    {"kp", 1e-3, 100.0, true},
-    {"ki", 1.0, 1e6, true},
-    {"kd", 1e-7, 0.1, true},
-    {"q_bandwidth_hz", 10.0, 1000.0, true},
-    {"v_bandwidth_hz", 50.0, 2500.0, true},
-}};
-constexpr std::array<TuneDim, 8> kAsmc{{
-    {"k_p", 1.0, 1e7, true},
-    {"k_v", 0.1, 1e4, true},
-    {"lambda2", 1.0, 1e4, true},
-    {"k_c", 1e-2, 1e5, true},
-    {"k_s", 1e-3, 1e5, true},
-    {"epsilon", 1e-3, 1e4, true},
-    {"k_s_rate", 1e-3, 1e6, true},
-    {"v_bandwidth_hz", 50.0, 2500.0, true},
-}};
-constexpr std::array<TuneDim, 13> kOlnnSmc{{
-    {"gamma", 1.0 / (2.0 * 3.14159265358979323846 * 2000.0), 1.0 / (2.0 * 3.14159265358979323846 * 10.0), true},
-    {"mu", 1e-2, 100.0, true},
-    {"nu", 1e-3, 1e3, true},
-    {"rho", 1.0, 9000.0, true},  // Euler stability of eq. (17): rho dt < 2
-    {"lambda", 0.1, 1e4, true},
-    {"k_sigma", 1e-5, 0.2, true},
-    {"k_alpha", 0.0, 1.0, false},
-    {"alpha", 1e-4, 1e3, true},
-    {"delta", 1e-4, 0.1, true},
-    {"c_hat0", 0.0, 1e-4, false},
-    {"k_s0", 1e-5, 1.0, true},
-    {"v_bandwidth_hz", 50.0, 2500.0, true},
-    {"accel_scale", 1e-4, 1.0, true},
-}};
-
 constexpr double kDivergedCost = 4.0;
 constexpr double kChatterFree = 0.1;  // V per sample
 
@@ -84,10 +49,8 @@ struct Space {
 }  // namespace
 
 std::span<const TuneDim> tuning_space(std::string_view type) noexcept {
-  if (type == "pid_dob") return kPidDob;
-  if (type == "asmc") return kAsmc;
-  if (type == "olnn_smc") return kOlnnSmc;
-  return {};
+  const ControllerDescriptor* d = find_controller(type);
+  return d ? d->tuning : std::span<const TuneDim>{};
 }
 
 std::vector<ExperimentConfig> tuning_runs(std::string_view type, std::span<const double> params) {

@@ -18,20 +18,14 @@
 #include <string_view>
 #include <vector>
 
+#include "control/controller.hpp"
 #include "experiment/experiment.hpp"
 #include "experiment/experiment_config.hpp"
 
 namespace pealab {
 
-/// One searched parameter: schema name and search range; `log` = log-uniform.
-struct TuneDim {
-  std::string_view name;
-  double lo, hi;
-  bool log;
-};
-
-/// The searched parameters of a controller type (model parameters stay at the identified
-/// values; empty for open_loop or unknown types).
+/// The searched parameters of a controller type, from its descriptor (model parameters stay at
+/// the identified values; empty for open_loop or unknown types).
 std::span<const TuneDim> tuning_space(std::string_view type) noexcept;
 
 /// The objective's runs for one candidate: the four sine scenarios with `params`.

@@ -12,6 +12,7 @@
 #include "db/sqlite.hpp"
 #include "experiment/experiment.hpp"
 #include "experiment/paper_scenarios.hpp"
+#include "json/experiment_schema.hpp"
 #include "json/json_body.hpp"
 #include "plant/pea_stage.hpp"
 #include "presets/presets.hpp"
@@ -115,6 +116,9 @@ Api::Api(db::RunStore& store, runs::RunManager& runs, ApiOptions options)
     : store_(store), runs_(runs), options_(std::move(options)), static_files_(options_.web_root) {
   Json doc = Json::parse(openapi_document());
   doc["info"]["version"] = PEALAB_VERSION;
+  // Generated from the experiment field table (and the registry's controller types, plugins
+  // included): the document's `Experiment` component cannot drift from what the server parses.
+  doc["components"]["schemas"]["Experiment"] = json::experiment_openapi_schema();
   openapi_text_ = doc.dump();
 
   hosts_ = {"127.0.0.1", "localhost", "[::1]"};
@@ -138,6 +142,9 @@ Api::Api(db::RunStore& store, runs::RunManager& runs, ApiOptions options)
   r.add("GET", "/api/health", sync([this](const Request&, const http::PathParams&) { return health(); }));
   r.add("GET", "/api/version", sync([this](const Request&, const http::PathParams&) { return version(); }));
   r.add("GET", "/api/controllers", sync([this](const Request&, const http::PathParams&) { return controllers(); }));
+  r.add("GET", "/api/schema", sync([](const Request&, const http::PathParams&) {
+    return Response::json(200, json::schema_json());
+  }));
   r.add("GET", "/api/plant", sync([this](const Request&, const http::PathParams&) { return plant(); }));
   r.add("GET", "/api/presets", sync([this](const Request&, const http::PathParams&) { return presets(); }));
   r.add("GET", "/api/openapi.json", sync([this](const Request&, const http::PathParams&) { return openapi(); }));
@@ -314,11 +321,15 @@ Response Api::controllers() const {
     Json defaults = Json::object();
     for (const auto& s : info.schema) defaults[std::string(s.name)] = s.default_value;
     Json internals = Json::array();
-    for (auto n : info.internal_names) internals.push_back(std::string(n));
-    const Json presets = presets::presets_json(info.type);
+    for (const auto& s : info.signals) internals.push_back(std::string(s.name));
+    Json tuning = Json::array();
+    for (const auto& d : info.tuning) tuning.push_back({{"name", d.name}, {"lo", d.lo}, {"hi", d.hi}, {"log", d.log}});
+    Json plugin = nullptr;
+    if (!info.plugin_file.empty()) plugin = {{"file", info.plugin_file}, {"sha256", info.plugin_sha256}};
     out.push_back({{"type", info.type}, {"label", info.label}, {"description", info.description},
-                   {"params", json::to_json(info.schema)}, {"internals", internals}, {"defaults", defaults},
-                   {"presets", presets}});
+                   {"params", json::to_json(info.schema)}, {"internals", internals},
+                   {"signals", json::to_json(info.signals)}, {"defaults", defaults},
+                   {"presets", presets::presets_json(info.type)}, {"tuning", tuning}, {"plugin", plugin}});
   }
   return Response::json(200, out);
 }
@@ -332,7 +343,7 @@ Response Api::plant() const {
 Response Api::presets() const {
   Json out = Json::array();
   for (const auto& s : paper_scenarios())
-    out.push_back({{"id", s.id}, {"title", s.title}, {"experiment", json::to_json(s.config)}});
+    out.push_back({{"id", s.id}, {"title", s.title}, {"label", s.label}, {"experiment", json::to_json(s.config)}});
   return Response::json(200, out);
 }
 

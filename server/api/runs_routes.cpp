@@ -6,6 +6,7 @@
 #include <set>
 
 #include "api/api.hpp"
+#include "api/param_result.hpp"
 #include "control/controller.hpp"
 #include "experiment/experiment.hpp"
 #include "json/json_body.hpp"
@@ -155,10 +156,10 @@ std::vector<std::string> Api::channel_names(const db::RunRow& row) const {
   if (auto live = runs_.find(row.id); live && live->state() != runs::LiveState::kQueued && !live->channel_names().empty())
     return live->channel_names();
   // Not run yet: what Experiment records for this controller (fixed channels, then internals).
-  std::vector<std::string> names{"t", "xd", "x", "x_true", "u", "e", "d"};
-  static_assert(Experiment::kFixedChannels == 7, "keep this list in step with Experiment's channels");
+  std::vector<std::string> names;
+  for (const auto& c : fixed_channels()) names.emplace_back(c.name);
   if (const ControllerInfo* info = find_controller(row.controller))
-    for (auto n : info->internal_names) names.emplace_back(n);
+    for (const auto& sig : info->signals) names.emplace_back(sig.name);
   return names;
 }
 
@@ -201,6 +202,8 @@ Json Api::detail(const db::RunRow& row, bool with_events) const {
     if (auto live = runs_.find(row.id)) samples = live->published();
   j["samples"] = samples;
   j["finals"] = parse_stored(row.finals_json);
+  j["plugin_file"] = opt(row.plugin_file);
+  j["plugin_sha256"] = opt(row.plugin_sha256);
   if (with_events) {
     // The latest events only (a run may have a thousand): older ones via /api/runs/{id}/events.
     const auto page = store_.latest_events(row.id, options_.detail_events);
@@ -397,7 +400,7 @@ void Api::patch_params(std::int64_t id, const Request& req, http::Respond respon
   } catch (const json::ConfigError& e) {
     return respond(Response::error(400, e.what(), e.field()));
   }
-  runs_.set_params(id, body, [respond](runs::ParamResult r) { respond(Response::json(r.status, r.body)); });
+  runs_.set_params(id, body, [respond](runs::ParamResult r) { respond(Response::json(param_status(r), param_body(r))); });
 }
 
 Response Api::events(std::int64_t id, const Request& req) const {

@@ -1,5 +1,6 @@
 // pealab run CONFIG.json [--trace out.csv]: one experiment, headless; prints one JSON object.
 #include <filesystem>
+#include <memory>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -8,6 +9,7 @@
 #include "experiment/experiment.hpp"
 #include "json/experiment_json.hpp"
 #include "json/trace_csv.hpp"
+#include "plugins/plugin_loader.hpp"
 
 namespace pealab::cli {
 
@@ -15,6 +17,7 @@ namespace {
 struct RunOptions {
   std::string config;
   std::string trace;
+  std::vector<std::string> plugins;
 };
 
 std::string read_all(const std::string& path) {
@@ -32,6 +35,12 @@ std::string read_all(const std::string& path) {
 }
 
 int run(const RunOptions& o) {
+  try {
+    for (const auto& p : o.plugins) plugins::load_plugin(p);
+  } catch (const plugins::PluginError& e) {
+    std::cerr << "pealab run: " << e.what() << "\n";
+    return kExitBadInput;
+  }
   ExperimentConfig cfg;
   try {
     cfg = json::parse_experiment_text(read_all(o.config));
@@ -48,13 +57,26 @@ int run(const RunOptions& o) {
       return kExitBadInput;
     }
   }
-  Experiment exp(cfg);
+  std::unique_ptr<Experiment> built;
+  try {
+    built = std::make_unique<Experiment>(cfg);
+  } catch (const std::exception& e) {  // e.g. a plugin controller that throws in reset
+    std::cout << nlohmann::json{{"name", cfg.name}, {"status", "failed"}, {"reason", e.what()}, {"steps", 0}}.dump() << "\n";
+    return 1;
+  }
+  Experiment& exp = *built;
   exp.run();
+  const char* fault = exp.controller().fault();
   nlohmann::json out = {{"name", cfg.name},
-                        {"status", to_string(exp.status())},
+                        {"status", fault ? "failed" : to_string(exp.status())},
                         {"metrics", json::to_json(exp.metrics())},
                         {"steps", exp.steps_done()}};
-  if (exp.status() == RunStatus::kDiverged) out["reason"] = exp.divergence_reason();
+  if (fault) out["reason"] = fault;
+  else if (exp.status() == RunStatus::kDiverged) out["reason"] = exp.divergence_reason();
+  if (const auto* info = find_controller(cfg.controller.type); info && !info->plugin_file.empty()) {
+    out["plugin_file"] = info->plugin_file;
+    out["plugin_sha256"] = info->plugin_sha256;
+  }
   std::cout << out.dump() << "\n";
   if (trace_file.is_open()) {
     const auto& tr = exp.trace();
@@ -76,6 +98,7 @@ void add_run_command(CLI::App& app) {
   auto* cmd = app.add_subcommand("run", "Run one experiment headless and print its status and metrics as JSON");
   cmd->add_option("config", opts->config, "experiment JSON file ('-' for stdin)")->required();
   cmd->add_option("--trace", opts->trace, "write every recorded channel to this CSV file (header row, t in s)");
+  cmd->add_option("--plugin", opts->plugins, "load a controller plugin (.so) first (repeatable; trusted code)");
   cmd->callback([opts] {
     const int rc = run(*opts);
     if (rc != 0) throw CLI::RuntimeError(rc);

@@ -20,6 +20,7 @@
 #include "db/run_store.hpp"
 #include "db/sqlite.hpp"
 #include "http/server.hpp"
+#include "plugins/plugin_loader.hpp"
 #include "runs/run_manager.hpp"
 
 namespace pealab::cli {
@@ -44,6 +45,7 @@ struct ServeOptions {
   double max_realtime_s = 3600;
   std::int64_t max_events = 1000;
   std::string log_level = "info";
+  std::string plugins_dir;  ///< controller plugins (*.so) named by the admin; trusted code
 };
 
 bool split_listen(const std::string& s, std::string& host, unsigned short& port) {
@@ -160,6 +162,16 @@ int serve(const ServeOptions& o) {
     return kExitBadInput;
   }
 
+  if (!o.plugins_dir.empty()) {
+    try {
+      for (const auto& p : plugins::load_plugin_dir(o.plugins_dir))
+        for (const auto& t : p.types) log->info("plugin loaded file={} sha256={} controller={}", p.file, p.sha256, t);
+    } catch (const plugins::PluginError& e) {
+      std::cerr << "pealab serve: " << e.what() << "\n";
+      return kExitBadInput;
+    }
+  }
+
   try {
     if (const auto dir = std::filesystem::path(o.db).parent_path(); !dir.empty())
       std::filesystem::create_directories(dir);
@@ -273,6 +285,9 @@ void add_serve_command(CLI::App& app) {
                   "param and warning events stored per run (more are counted as dropped)")
       ->capture_default_str()
       ->check(CLI::Range(std::int64_t{1}, std::int64_t{1} << 40));
+  cmd->add_option("--plugins", o->plugins_dir,
+                  "directory of controller plugins (*.so, see README 'Write your own controller'); loaded at start, "
+                  "refused with a message naming the file; plugins run in this process as trusted code");
   cmd->add_option("--log-level", o->log_level, "trace, debug, info, warn, error or off")->capture_default_str();
   cmd->callback([o] {
     const int rc = serve(*o);

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "cli/commands.hpp"
+#include "control/controller.hpp"
 #include "experiment/paper_suite.hpp"
 #include "json/suite_json.hpp"
 #include "presets/presets.hpp"
@@ -46,9 +47,10 @@ void table(std::ostream& os, const SuiteReport& rep, Gains g, std::string_view v
   for (auto c : suite_controllers()) cols.push_back(c);
   const char* labels[] = {"0.1 Hz", "1 Hz", "2 Hz", "10 Hz"};
   os << "| Errors | |";
-  for (auto c : cols)
-    os << ' '
-       << (c == "open_loop" ? "Open Loop" : c == "pid_dob" ? "PID+DOB" : c == "asmc" ? "ASMC" : "OLNN-SMC") << " |";
+  for (auto c : cols) {
+    const ControllerInfo* info = find_controller(c);
+    os << ' ' << (info ? info->label : c) << " |";
+  }
   os << "\n|---|---|";
   for (std::size_t i = 0; i < cols.size(); ++i) os << "---|";
   os << "\n";

@@ -4,6 +4,7 @@
 #include <charconv>
 
 #include "api/api.hpp"
+#include "api/param_result.hpp"
 #include "http/fail.hpp"
 #include "json/json_body.hpp"
 
@@ -143,8 +144,9 @@ void WebSocketSession::on_read(beast::error_code ec, std::size_t) {
   } else {
     ctx_->api.runs().set_params(run_id_, msg["set"], [self = shared_from_this()](runs::ParamResult r) {
       net::post(self->ws_.get_executor(), [self, r = std::move(r)]() mutable {
-        r.body["type"] = r.status == 200 ? "ack" : "error";
-        self->enqueue_text(r.body.dump());
+        Json body = api::param_body(r);
+        body["type"] = api::param_status(r) == 200 ? "ack" : "error";
+        self->enqueue_text(body.dump());
       });
     });
   }

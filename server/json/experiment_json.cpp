@@ -1,6 +1,7 @@
 #include "json/experiment_json.hpp"
 
 #include "json/json_body.hpp"
+#include "json/experiment_schema.hpp"
 
 #include <cmath>
 #include <initializer_list>
@@ -92,6 +93,12 @@ bool bool_field(const json& j, const std::string& path, std::string_view key, bo
   return it->get<bool>();
 }
 
+// A number field declared in the experiment table (experiment_schema.cpp).
+double number(const json& j, const std::string& path, const FieldSpec& f) {
+  return number(j, path, f.name, f.def, f.min, f.max, f.unit);
+}
+const std::vector<FieldSpec>& ref_fields(std::string_view type) { return reference_spec(type)->fields; }
+
 const json& member(const json& j, std::string_view key) {
   static const json kEmpty = json::object();
   auto it = j.find(key);
@@ -102,48 +109,51 @@ ReferenceConfig parse_reference(const json& j, const std::string& path) {
   require_object(j, path);
   using T = ReferenceConfig::Type;
   ReferenceConfig r;
-  const std::string type = string_field(j, path, "type", "sine");
+  const std::string type = string_field(j, path, "type", experiment_schema().references.front().type);
   const std::string tp = join(path, "type");
   constexpr double kPos = 1e4;  // um: far beyond any stroke, keeps arithmetic sane
+  const auto& S = experiment_schema();
   if (type == "sine" || type == "triangle") {
     check_keys(j, path, {"type", "amplitude", "frequency", "offset"});
     r.type = type == "sine" ? T::kSine : T::kTriangle;
-    r.amplitude = number(j, path, "amplitude", 2.0, 0.0, kPos, "um");
-    r.frequency = number(j, path, "frequency", 1.0, 1e-4, 1e4, "Hz");
-    r.offset = number(j, path, "offset", 5.0, -kPos, kPos, "um");
+    const auto& F = ref_fields(type);
+    r.amplitude = number(j, path, field(F, "amplitude"));
+    r.frequency = number(j, path, field(F, "frequency"));
+    r.offset = number(j, path, field(F, "offset"));
   } else if (type == "multisine") {
     check_keys(j, path, {"type", "offset", "tones"});
     r.type = T::kMultisine;
-    r.offset = number(j, path, "offset", 5.5, -kPos, kPos, "um");
+    r.offset = number(j, path, field(ref_fields(type), "offset"));
     const json& tones = member(j, "tones");
     const std::string tpath = join(path, "tones");
-    if (!tones.is_array() || tones.empty() || tones.size() > 64)
+    if (!tones.is_array() || tones.empty() || tones.size() > S.max_tones)
       throw ConfigError(tpath, "expected an array of 1 to 64 {amplitude, frequency} objects");
     for (std::size_t i = 0; i < tones.size(); ++i) {
       const std::string p = tpath + "[" + std::to_string(i) + "]";
       require_object(tones[i], p);
       check_keys(tones[i], p, {"amplitude", "frequency"});
-      r.tones.push_back({number(tones[i], p, "amplitude", 0.0, 0.0, kPos, "um"),
-                         number(tones[i], p, "frequency", 1.0, 1e-4, 1e4, "Hz")});
+      r.tones.push_back({number(tones[i], p, field(S.tone, "amplitude")), number(tones[i], p, field(S.tone, "frequency"))});
     }
   } else if (type == "step") {
     check_keys(j, path, {"type", "initial", "final", "time"});
     r.type = T::kStep;
-    r.initial = number(j, path, "initial", 3.0, -kPos, kPos, "um");
-    r.final_value = number(j, path, "final", 7.0, -kPos, kPos, "um");
-    r.time = number(j, path, "time", 0.0, 0.0, 1e6, "s");
+    const auto& F = ref_fields(type);
+    r.initial = number(j, path, field(F, "initial"));
+    r.final_value = number(j, path, field(F, "final"));
+    r.time = number(j, path, field(F, "time"));
   } else if (type == "chirp") {
     check_keys(j, path, {"type", "amplitude", "offset", "f0", "f1", "sweep_time"});
     r.type = T::kChirp;
-    r.amplitude = number(j, path, "amplitude", 2.0, 0.0, kPos, "um");
-    r.offset = number(j, path, "offset", 5.0, -kPos, kPos, "um");
-    r.frequency = number(j, path, "f0", 0.1, 0.0, 1e4, "Hz");
-    r.frequency_end = number(j, path, "f1", 10.0, 0.0, 1e4, "Hz");
-    r.sweep_time = number(j, path, "sweep_time", 5.0, 1e-3, 1e6, "s");
+    const auto& F = ref_fields(type);
+    r.amplitude = number(j, path, field(F, "amplitude"));
+    r.offset = number(j, path, field(F, "offset"));
+    r.frequency = number(j, path, field(F, "f0"));
+    r.frequency_end = number(j, path, field(F, "f1"));
+    r.sweep_time = number(j, path, field(F, "sweep_time"));
   } else if (type == "samples") {
     check_keys(j, path, {"type", "dt", "values"});
     r.type = T::kSamples;
-    r.sample_dt = number(j, path, "dt", 1e-3, 1e-6, 1e3, "s");
+    r.sample_dt = number(j, path, field(ref_fields(type), "dt"));
     const json& v = member(j, "values");
     const std::string vpath = join(path, "values");
     if (!v.is_array() || v.empty() || v.size() > 10'000'000)
@@ -152,8 +162,9 @@ ReferenceConfig parse_reference(const json& j, const std::string& path) {
     for (std::size_t i = 0; i < v.size(); ++i)
       r.values.push_back(number_value(v[i], vpath + "[" + std::to_string(i) + "]", -kPos, kPos, "um"));
   } else {
-    throw ConfigError(tp, "unknown reference type " + show(member(j, "type")) +
-                              " (allowed: sine, multisine, step, triangle, chirp, samples)");
+    std::string list;
+    for (const auto& rs : S.references) list += (list.empty() ? "" : ", ") + rs.type;
+    throw ConfigError(tp, "unknown reference type " + show(member(j, "type")) + " (allowed: " + list + ")");
   }
   return r;
 }
@@ -188,9 +199,10 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
   if (c.name.size() > 200) throw ConfigError("name", "longer than 200 characters");
   c.scenario = string_field(j, "", "scenario", "");
   if (c.scenario.size() > 100) throw ConfigError("scenario", "longer than 100 characters");
-  c.duration = number(j, "", "duration", 5.0, 0.0, 1e5, "s");
-  c.settle = number(j, "", "settle", 1.0, 0.0, 1e5, "s");
-  c.dt = number(j, "", "dt", 2e-4, 1e-6, 0.1, "s");
+  const auto& S = experiment_schema();
+  c.duration = number(j, "", field(S.general, "duration"));
+  c.settle = number(j, "", field(S.general, "settle"));
+  c.dt = number(j, "", field(S.general, "dt"));
   if (auto s = j.find("seed"); s != j.end() && !s->is_null()) {
     if (!s->is_number_integer() || s->get<double>() < 0 || s->get<double>() > 9007199254740991.0)
       throw ConfigError("seed", "expected an integer in [0, 9007199254740991], got " + show(*s));
@@ -231,7 +243,7 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
     throw ConfigError("dt", "the stage's fastest pole (" + num(PeaStage::fastest_pole(c.backend.plant)) +
                                 " rad/s) needs " + num(n) + " RK4 substeps per sample of " + num(c.dt) +
                                 " s; at most 1000 (lower dt, or raise backend.plant.m / creep time constants)");
-  c.backend.noise_std = number(b, "backend", "noise_std", 0.0, 0.0, 100.0, "um");
+  c.backend.noise_std = number(b, "backend", field(S.backend, "noise_std"));
   c.backend.quantize = bool_field(b, "backend", "quantize", true);
 
   c.reference = parse_reference(member(j, "reference"), "reference");
@@ -240,15 +252,16 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
   const json& d = member(j, "disturbances");
   if (!d.is_null() && !(d.is_object() && d.empty())) {
     if (!d.is_array()) throw ConfigError("disturbances", "expected an array, got " + show(d));
-    if (d.size() > 32) throw ConfigError("disturbances", "at most 32 disturbances");
+    if (d.size() > S.max_disturbances)
+      throw ConfigError("disturbances", "at most " + std::to_string(S.max_disturbances) + " disturbances");
     for (std::size_t i = 0; i < d.size(); ++i) {
       const std::string p = "disturbances[" + std::to_string(i) + "]";
       require_object(d[i], p);
       check_keys(d[i], p, {"type", "time", "amplitude"});
       const std::string type = string_field(d[i], p, "type", "step");
       if (type != "step") throw ConfigError(p + ".type", "unknown disturbance " + show(d[i]["type"]) + " (allowed: step)");
-      c.disturbances.push_back({DisturbanceConfig::Type::kStep, number(d[i], p, "time", 0.0, -1e5, 1e5, "s"),
-                                number(d[i], p, "amplitude", 0.0, -1e3, 1e3, "um")});
+      c.disturbances.push_back({DisturbanceConfig::Type::kStep, number(d[i], p, field(S.disturbance, "time")),
+                                number(d[i], p, field(S.disturbance, "amplitude"))});
     }
   }
 
@@ -256,7 +269,7 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
   const json& ctl = member(j, "controller");
   require_object(ctl, "controller");
   check_keys(ctl, "controller", {"type", "params"});
-  c.controller.type = string_field(ctl, "controller", "type", "open_loop");
+  c.controller.type = string_field(ctl, "controller", "type", S.default_controller);
   const ControllerInfo* info = find_controller(c.controller.type);
   if (!info) {
     std::string list;
@@ -264,15 +277,16 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
     throw ConfigError("controller.type", "unknown controller " + show(ctl["type"]) + " (allowed: " + list + ")");
   }
   c.controller.params = parse_params(member(ctl, "params"), info->schema, default_params(*info), "controller.params");
-  if (const auto lo = find_param(info->schema, "u_min"), hi = find_param(info->schema, "u_max"); lo && hi &&
-      c.controller.params[*hi] <= c.controller.params[*lo])
-    throw ConfigError("controller.params.u_max", "must be greater than u_min (" + num(c.controller.params[*lo]) + ")");
+  // The one check of the core (ranges, integers, the type's cross-field rule such as u_min < u_max).
+  if (auto e = check_controller_params(*info, c.controller.params))
+    throw ConfigError("controller.params" + (e->field.empty() ? "" : "." + e->field), e->message);
 
   // metrics window
   const json& m = member(j, "metrics");
   require_object(m, "metrics");
   check_keys(m, "metrics", {"from", "to"});
-  c.metrics.from = number(m, "metrics", "from", 0.0, -c.settle, c.duration, "s");
+  // Bounded by the run itself: [-settle, duration] for from, [from, 1e5] for to.
+  c.metrics.from = number(m, "metrics", "from", field(S.metrics, "from").def, -c.settle, c.duration, "s");
   c.metrics.to = number(m, "metrics", "to", c.duration, c.metrics.from, 1e5, "s");
   // The window must hold at least one sample: [from, to) with from < to and from < duration.
   if (c.metrics.to <= c.metrics.from || c.metrics.from >= c.duration)
@@ -283,12 +297,12 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
   const json& l = member(j, "limits");
   require_object(l, "limits");
   check_keys(l, "limits", {"max_abs_u_cmd", "max_abs_x"});
-  c.limits.max_abs_u_cmd = number(l, "limits", "max_abs_u_cmd", 1e4, 1e-3, 1e12, "V");
-  c.limits.max_abs_x = number(l, "limits", "max_abs_x", 1e3, 1e-3, 1e12, "um");
+  c.limits.max_abs_u_cmd = number(l, "limits", field(S.limits, "max_abs_u_cmd"));
+  c.limits.max_abs_x = number(l, "limits", field(S.limits, "max_abs_x"));
 
   // Bound the memory a run may ask for: samples x channels x 8 bytes.
   const double samples = std::round(c.settle / c.dt) + std::round(c.duration / c.dt);
-  const double values = samples * static_cast<double>(Experiment::kFixedChannels + info->internal_names.size());
+  const double values = samples * static_cast<double>(Experiment::kFixedChannels + info->signals.size());
   if (values > limits.max_values)
     throw ConfigError("duration", "(settle + duration)/dt = " + num(samples) + " samples x " +
                                       num(values / samples) + " channels exceeds the limit of " +
@@ -371,10 +385,21 @@ json to_json(const Metrics& m) {
           {"samples", m.samples}};
 }
 
+json to_json(std::span<const SignalSpec> signals) {
+  json a = json::array();
+  for (const auto& s : signals) {
+    json o = {{"name", s.name}, {"unit", s.unit}, {"group", s.group}, {"help", s.help}};
+    if (s.right_axis) o["axis"] = "right";
+    a.push_back(std::move(o));
+  }
+  return a;
+}
+
 json to_json(ParamSchema schema) {
   json a = json::array();
   for (const auto& s : schema)
-    a.push_back({{"name", s.name}, {"unit", s.unit}, {"default", s.default_value}, {"min", s.min}, {"max", s.max}, {"help", s.help}});
+    a.push_back({{"name", s.name}, {"unit", s.unit}, {"default", s.default_value}, {"min", s.min}, {"max", s.max}, {"help", s.help},
+                 {"integer", s.integer}});
   return a;
 }
 

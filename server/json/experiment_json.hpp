@@ -6,6 +6,7 @@
 #include <string>
 
 #include "common/param_schema.hpp"
+#include "control/controller.hpp"
 #include "experiment/experiment_config.hpp"
 #include "experiment/metrics.hpp"
 
@@ -38,8 +39,10 @@ ExperimentConfig parse_experiment_text(const std::string& text, const ParseLimit
 nlohmann::json to_json(const ExperimentConfig& cfg);
 /// {"e_rl", "e_rms", "e_max", "u_rms", "du_max", "stroke", "samples"}; NaN becomes null.
 nlohmann::json to_json(const Metrics& m);
-/// [{"name", "unit", "default", "min", "max", "help"}, ...]
+/// [{"name", "unit", "default", "min", "max", "help", "integer"}, ...]
 nlohmann::json to_json(ParamSchema schema);
+/// [{"name", "unit", "group", "help", "axis"?}, ...] (trace channels and controller signals)
+nlohmann::json to_json(std::span<const SignalSpec> signals);
 /// A number, or null where it is not finite (JSON has no NaN).
 nlohmann::json finite_or_null(double v);
 

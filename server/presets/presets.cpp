@@ -59,6 +59,12 @@ nlohmann::json paper(std::string_view type) {
 
 nlohmann::json presets_json(std::string_view type) {
   nlohmann::json o = {{"paper", paper(type)}};
+  if (const ControllerInfo* info = find_controller(type))  // declared by the controller itself
+    for (const auto& p : info->presets) {
+      nlohmann::json v = paper(type);
+      for (const auto& pv : p.values) v[std::string(pv.name)] = pv.value;
+      o[std::string(p.name)] = std::move(v);
+    }
   if (auto t = tuned(type)) o["tuned"] = *t;
   return o;
 }

@@ -26,10 +26,21 @@ namespace pealab::runs {
 enum class Pace { kFast, kRealtime };
 inline const char* to_string(Pace p) noexcept { return p == Pace::kFast ? "fast" : "realtime"; }
 
-/// Outcome of a live parameter change, for PATCH and the WebSocket `set`.
+/// Outcome of a live parameter change, for PATCH and the WebSocket `set` (server/api turns it
+/// into a status code and JSON).
 struct ParamResult {
-  unsigned status = 200;      ///< 200, or the HTTP error status (400, 404, 409)
-  nlohmann::json body;        ///< {"applied": {...}, "t": ...} or {"error": ..., "field": ...}
+  enum class Outcome {
+    kApplied,     ///< applied at `t`: `applied` holds the new values
+    kInvalid,     ///< rejected by the controller's check: `field` (may be empty) and `message`
+    kNotFound,    ///< no such run
+    kNotRunning,  ///< queued or ended (also: ended before the change was applied)
+    kBusy,        ///< too many changes waiting for the next chunk
+  };
+  Outcome outcome = Outcome::kApplied;
+  std::string field;       ///< the parameter at fault (kInvalid)
+  std::string message;     ///< why, for every outcome but kApplied
+  nlohmann::json applied;  ///< {"name": value, ...} (kApplied)
+  double t = 0.0;          ///< run time of the first sample computed with the new values (kApplied)
 };
 
 /// One change waiting for the worker: parameter indices and values, already validated.

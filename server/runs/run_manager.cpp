@@ -27,6 +27,10 @@ db::NewRun new_run_row(const ExperimentConfig& cfg, Pace pace) {
   r.config_json = json::to_json(cfg).dump();
   r.dt = cfg.dt;
   r.total_steps = cfg.total_steps();
+  if (const ControllerInfo* info = find_controller(cfg.controller.type); info && !info->plugin_file.empty()) {
+    r.plugin_file = info->plugin_file;
+    r.plugin_sha256 = info->plugin_sha256;
+  }
   return r;
 }
 
@@ -37,6 +41,15 @@ Json params_json(const Controller& c) {
   for (std::size_t i = 0; i < schema.size() && i < values.size(); ++i) p[std::string(schema[i].name)] = values[i];
   return p;
 }
+
+ParamResult refused(ParamResult::Outcome o, std::string message, std::string field = {}) {
+  ParamResult r;
+  r.outcome = o;
+  r.message = std::move(message);
+  r.field = std::move(field);
+  return r;
+}
+using Outcome = ParamResult::Outcome;
 
 double ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
 
@@ -219,7 +232,7 @@ void RunManager::finish_without_result(LiveRun& run, const std::string& status, 
     pending.swap(run.pending_);
   }
   run.state_.store(LiveState::kDone, std::memory_order_release);
-  for (auto& c : pending) c.done({409, {{"error", "the run ended before the change was applied"}}});
+  for (auto& c : pending) c.done(refused(Outcome::kNotRunning, "the run ended before the change was applied"));
 }
 
 RunManager::StopOutcome RunManager::stop(std::int64_t id, const std::string& reason) {
@@ -264,37 +277,37 @@ void RunManager::set_params(std::int64_t id, const Json& params, std::function<v
   auto run = find(id);
   if (!run) {
     auto row = store_.get_run(id);
-    if (!row) return done({404, {{"error", "no run " + std::to_string(id)}}});
-    return done({409, {{"error", "run " + std::to_string(id) + " is " + row->status + ", not running"}}});
+    if (!row) return done(refused(Outcome::kNotFound, "no run " + std::to_string(id)));
+    return done(refused(Outcome::kNotRunning, "run " + std::to_string(id) + " is " + row->status + ", not running"));
   }
   if (run->state() != LiveState::kRunning)
-    return done({409, {{"error", "run " + std::to_string(id) + " is " + run->status() + ", not running"}}});
+    return done(refused(Outcome::kNotRunning, "run " + std::to_string(id) + " is " + run->status() + ", not running"));
   if (!params.is_object() || params.empty())
-    return done({400, {{"error", "expected an object of parameter values, e.g. {\"kp\": 1.0}"}}});
+    return done(refused(Outcome::kInvalid, "expected an object of parameter values, e.g. {\"kp\": 1.0}"));
   const ControllerInfo* info = find_controller(run->config().controller.type);
-  if (!info) return done({409, {{"error", "the run's controller has no schema"}}});
+  if (!info) return done(refused(Outcome::kNotRunning, "the run's controller has no schema"));
   const Json current = run->params();
   std::vector<double> base;
   for (const auto& s : info->schema) base.push_back(current.value(std::string(s.name), s.default_value));
   PendingChange change;
   try {
     const auto values = json::parse_params(params, info->schema, base, "");
+    // The core's check on the current values with the change applied (u_min < u_max...).
+    if (auto e = check_controller_params(*info, values)) return done(refused(Outcome::kInvalid, e->field + ": " + e->message, e->field));
     for (auto it = params.begin(); it != params.end(); ++it) {
       const auto idx = *find_param(info->schema, it.key());
       change.values.emplace_back(idx, values[idx]);
     }
   } catch (const json::ConfigError& e) {
-    Json body = {{"error", e.what()}};
-    if (!e.field().empty()) body["field"] = e.field();
-    return done({400, std::move(body)});
+    return done(refused(Outcome::kInvalid, e.what(), e.field()));
   }
   change.done = done;
   switch (run->enqueue_change(std::move(change))) {
     case LiveRun::Enqueued::kOk: return;
     case LiveRun::Enqueued::kBusy:
-      return done({429, {{"error", "too many changes waiting for the run's next chunk; slow down"}}});
+      return done(refused(Outcome::kBusy, "too many changes waiting for the run's next chunk; slow down"));
     case LiveRun::Enqueued::kNotRunning:
-      return done({409, {{"error", "run " + std::to_string(id) + " is " + run->status() + ", not running"}}});
+      return done(refused(Outcome::kNotRunning, "run " + std::to_string(id) + " is " + run->status() + ", not running"));
   }
 }
 
@@ -331,7 +344,16 @@ void RunManager::apply_pending(LiveRun& run, Experiment& exp) {
   // and the value it ends with (every change is still answered).
   std::map<std::size_t, std::pair<double, double>> coalesced;  // idx -> (old, value)
   std::vector<std::pair<std::function<void(ParamResult)>, ParamResult>> answers;
+  const ControllerInfo* info = find_controller(exp.controller().type());
   for (auto& change : batch) {
+    // Checked again on the values as they are now: an earlier change in this batch may have
+    // moved a bound the submit-time check relied on.
+    std::vector<double> next(exp.controller().params().begin(), exp.controller().params().end());
+    for (const auto& [idx, value] : change.values) next[idx] = value;
+    if (auto e = info ? check_controller_params(*info, next) : std::nullopt) {
+      answers.emplace_back(std::move(change.done), refused(Outcome::kInvalid, e->field + ": " + e->message, e->field));
+      continue;
+    }
     Json applied = Json::object();
     for (const auto& [idx, value] : change.values) {
       const double old = exp.controller().params()[idx];
@@ -341,7 +363,10 @@ void RunManager::apply_pending(LiveRun& run, Experiment& exp) {
       auto [it, fresh] = coalesced.try_emplace(idx, old, value);
       if (!fresh) it->second.second = value;
     }
-    answers.emplace_back(std::move(change.done), ParamResult{200, {{"applied", applied}, {"t", t}}});
+    ParamResult res;
+    res.applied = std::move(applied);
+    res.t = t;
+    answers.emplace_back(std::move(change.done), std::move(res));
   }
   {
     std::lock_guard lock(run.mutex_);
@@ -441,9 +466,11 @@ void RunManager::execute(const std::shared_ptr<LiveRun>& run_ptr) {
   const RunStatus st = exp.status();
   std::optional<std::string> error;
   if (st == RunStatus::kDiverged) error = exp.divergence_reason();
+  const char* fault = exp.controller().fault();  // a plugin threw: the run failed, it did not diverge
+  if (fault) error = std::string(fault);
   const Metrics m = exp.metrics();
   db::RunResult result;
-  result.status = to_string(st);
+  result.status = fault ? "failed" : to_string(st);
   result.error = error;
   const Json metrics = json::to_json(m);
   result.metrics_json = metrics.dump();
@@ -494,7 +521,7 @@ void RunManager::execute(const std::shared_ptr<LiveRun>& run_ptr) {
     pending.swap(run.pending_);
   }
   run.state_.store(LiveState::kDone, std::memory_order_release);
-  for (auto& c : pending) c.done({409, {{"error", "the run ended before the change was applied"}}});
+  for (auto& c : pending) c.done(refused(Outcome::kNotRunning, "the run ended before the change was applied"));
 }
 
 void RunManager::shutdown(const std::string& reason) {

@@ -69,8 +69,9 @@ class RunManager {
   StopOutcome stop(std::int64_t id, const std::string& reason = "requested");
 
   /// Live tuning: validates {"name": value, ...} against the run's controller schema and hands
-  /// it to the worker; `done` is called once (maybe from the worker thread, so it must only post)
-  /// with {"applied", "t"} or an error (400 naming the field, 404, 409 unless running).
+  /// it to the worker after the core's check (check_controller_params on the current values with
+  /// the change applied); `done` is called once (maybe from the worker thread, so it must only
+  /// post) with the outcome (server/api maps it to a status code and JSON).
   void set_params(std::int64_t id, const nlohmann::json& params, std::function<void(ParamResult)> done);
 
   /// The in-memory state of a queued or running run (nullptr once it is stored and done).

@@ -118,8 +118,8 @@ export async function download(url, filename) {
 let schemaCache = null;
 export function schemas() {
   if (!schemaCache) {
-    schemaCache = Promise.all([get('/api/controllers'), get('/api/plant'), get('/api/presets')])
-      .then(([controllers, plant, presets]) => ({ controllers, plant, presets }))
+    schemaCache = Promise.all([get('/api/controllers'), get('/api/plant'), get('/api/presets'), get('/api/schema')])
+      .then(([controllers, plant, presets, experiment]) => ({ controllers, plant, presets, experiment }))
       .catch((e) => { schemaCache = null; throw e; });
   }
   return schemaCache;

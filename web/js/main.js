@@ -1,6 +1,6 @@
 // The dashboard shell: hash routing between the views, the token dialog and the health badge.
-import { get, getToken, setToken, onApiError } from './api.js';
-import { toast } from './util.js';
+import { get, getToken, setToken, onApiError, schemas } from './api.js';
+import { toast, setVocabulary } from './util.js';
 
 const views = {
   new: () => import('./views/new.js'),
@@ -91,4 +91,5 @@ setInterval(pollHealth, 5000);
 
 window.addEventListener('hashchange', route);
 if (!location.hash) history.replaceState(null, '', '#/runs');
-route();
+// Labels, orders and units come from the server: load them before the first view.
+schemas().then(setVocabulary).catch(() => {}).finally(route);

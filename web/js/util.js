@@ -72,25 +72,23 @@ export function fmtDuration(s) {
   return `${Math.floor(s / 60)} min ${Math.round(s % 60)} s`;
 }
 
-export const CONTROLLER_LABELS = {
-  open_loop: 'Open loop',
-  pid_dob: 'PID+DOB',
-  asmc: 'ASMC',
-  olnn_smc: 'OLNN-SMC',
-};
+// Labels and orders come from the server (GET /api/controllers, /api/presets), filled once by
+// setVocabulary() before the first view mounts; nothing here lists controllers or scenarios.
+export const CONTROLLER_LABELS = {};
 export const controllerLabel = (t) => CONTROLLER_LABELS[t] || t || '—';
-/** Table 2's column order. */
-export const CONTROLLER_ORDER = ['open_loop', 'pid_dob', 'asmc', 'olnn_smc'];
-
-export const SCENARIO_LABELS = {
-  'sine_0.1hz': '0.1 Hz',
-  sine_1hz: '1 Hz',
-  sine_2hz: '2 Hz',
-  sine_10hz: '10 Hz',
-  'hybrid_2+5hz': 'Hybrid',
-};
+/** The registry's order (Table 2's columns first, then any added controller). */
+export const CONTROLLER_ORDER = [];
+export const SCENARIO_LABELS = {};
 export const scenarioLabel = (s) => SCENARIO_LABELS[s] || s || '—';
-export const SCENARIO_ORDER = ['sine_0.1hz', 'sine_1hz', 'sine_2hz', 'sine_10hz', 'hybrid_2+5hz'];
+export const SCENARIO_ORDER = [];
+
+/** Fills the labels and orders above from the schemas the server serves (api.js schemas()). */
+export function setVocabulary(sch) {
+  CONTROLLER_ORDER.length = 0;
+  for (const c of (sch && sch.controllers) || []) { CONTROLLER_LABELS[c.type] = c.label || c.type; CONTROLLER_ORDER.push(c.type); }
+  SCENARIO_ORDER.length = 0;
+  for (const p of (sch && sch.presets) || []) { SCENARIO_LABELS[p.id] = p.label || p.title || p.id; SCENARIO_ORDER.push(p.id); }
+}
 
 export const FINISHED = new Set(['completed', 'diverged', 'stopped', 'failed', 'interrupted']);
 export const ACTIVE = new Set(['queued', 'running']);

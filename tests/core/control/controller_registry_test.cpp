@@ -33,7 +33,9 @@ TEST(ControllerRegistry, EverySchemasDefaultsValidate) {
     c->reset(2e-4, 4.76);
     const double u = c->step({0.0, 5.0}, {5.0, 0.0, 0.0});
     EXPECT_TRUE(std::isfinite(u)) << info.type;
-    EXPECT_EQ(c->internals().size(), info.internal_names.size()) << info.type;
+    EXPECT_EQ(c->internals().size(), info.signals.size()) << info.type;
+    ASSERT_EQ(c->internal_names().size(), info.signals.size()) << info.type;
+    for (std::size_t i = 0; i < info.signals.size(); ++i) EXPECT_EQ(c->internal_names()[i], info.signals[i].name);
     for (std::size_t i = 0; i < info.schema.size(); ++i) EXPECT_TRUE(c->set_param(i, info.schema[i].default_value));
     EXPECT_FALSE(c->set_param(0, NAN));
     EXPECT_FALSE(c->set_param(info.schema.size(), 0.0));
@@ -43,7 +45,7 @@ TEST(ControllerRegistry, EverySchemasDefaultsValidate) {
 TEST(ControllerRegistry, OlnnSmcInternalsAreTheIssuesNames) {
   const auto* info = find_controller("olnn_smc");
   std::set<std::string> names;
-  for (auto n : info->internal_names) names.insert(std::string(n));
+  for (const auto& s : info->signals) names.insert(std::string(s.name));
   for (const char* n : {"u_nn", "u_smc", "k_s_hat", "c_hat", "w_hat_1", "w_hat_8", "sigma"}) EXPECT_TRUE(names.count(n)) << n;
 }
 

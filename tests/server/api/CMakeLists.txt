@@ -5,3 +5,7 @@ pealab_test(openapi_test openapi_test.cpp pealab_server pealab_db)
 pealab_test(api_test api_test.cpp pealab_server pealab_db)
 target_include_directories(openapi_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_include_directories(api_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+# A controller compiled into this test only: every layer must list it (issue 9).
+pealab_test(registry_layers_test registry_layers_test.cpp pealab_server pealab_db)
+target_sources(registry_layers_test PRIVATE test_only_controller.cpp)
+target_include_directories(registry_layers_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)

@@ -86,6 +86,7 @@ export async function mount(root, route) {
     renderInfo();
   }
   if (sch && detail) state.schema = (sch.controllers || []).find((c) => c.type === detail.controller) || null;
+  if (sch) state.vocab = sch.experiment;
   if (detail && FINISHED.has(detail.status)) { state.windowS = Infinity; windowSel.value = 'Infinity'; }
   connect();
   raf = requestAnimationFrame(loop);
@@ -142,7 +143,7 @@ export async function mount(root, route) {
     state.store = new ColumnStore(state.channels, Math.min(MAX_SAMPLES, (state.totalSteps || 100000) + 64));
     state.lastStep = null;
     state.status = state.run.status;
-    if (!state.schema && msg.run) schemas().then((s) => { state.schema = s.controllers.find((c) => c.type === state.run.controller) || null; renderTune(); }).catch(() => {});
+    if (!state.schema && msg.run) schemas().then((s) => { state.vocab = s.experiment; state.schema = s.controllers.find((c) => c.type === state.run.controller) || null; renderTune(); buildCharts(); }).catch(() => {});
     renderHeader();
     buildCharts();
     renderTune();
@@ -255,18 +256,8 @@ export async function mount(root, route) {
     for (const c of state.charts) c.u.destroy();
     state.charts = [];
     clear(chartsBox);
-    const has = (c) => state.channels.includes(c);
-    const groups = [];
-    groups.push({ key: 'pos', title: 'Position', sub: 'xd reference, x measured', y: { label: 'µm' }, series: ['xd', 'x'].filter(has), height: 220, labelMarkers: true });
-    if (has('e')) groups.push({ key: 'err', title: 'Tracking error e', sub: 'e = x − xd', y: { label: 'µm' }, series: ['e'], height: 160 });
-    const uParts = ['u', 'u_nn', 'u_smc'].filter(has);
-    if (uParts.length) groups.push({ key: 'u', title: 'Control input', sub: uParts.length > 1 ? 'u and its parts' : 'u', y: { label: 'V' }, series: uParts, height: 170 });
-    if (has('k_s_hat') || has('c_hat')) {
-      groups.push({
-        key: 'adapt', title: 'Adaptation', sub: 'switching gain k̂_s (left), ĉ ≈ 1/b_m (right)', y: { label: 'k̂_s', scale: 'ks' }, y2: has('c_hat') && has('k_s_hat') ? { label: 'ĉ', scale: 'c' } : null,
-        series: ['k_s_hat', 'c_hat'].filter(has), scaleOf: { k_s_hat: 'ks', c_hat: has('k_s_hat') ? 'c' : 'ks' }, height: 160,
-      });
-    }
+    const groups = chartGroups(state.channels, state.vocab, state.schema);
+    state.rightPad = groups.some((g) => g.y2);
     const shown = new Set(groups.flatMap((g) => g.series));
     const rest = state.channels.filter((c) => !shown.has(c));
     for (const g of groups) addChart(g);
@@ -303,7 +294,7 @@ export async function mount(root, route) {
     }
     const u = timeChart(el, {
       height: g.height,
-      rightPad: state.channels.includes('k_s_hat') && state.channels.includes('c_hat'),
+      rightPad: state.rightPad,
       y: g.y,
       y2: g.y2,
       syncKey: `live-${id}`,
@@ -607,4 +598,34 @@ async function pickRun(root) {
     box.append(h('p', `Cannot list runs: ${e.message}`));
   }
   return null;
+}
+
+const HEIGHTS = { pos: 220, u: 170 };
+/**
+ * The live charts, from what the server serves: its chart groups (GET /api/schema), the unit and
+ * group of every fixed channel and of the run's controller signals (GET /api/controllers). A
+ * signal with axis "right" goes on the second y axis when its chart has left-axis signals too.
+ */
+export function chartGroups(channels, vocab, controller) {
+  const specs = new Map([...((vocab && vocab.channels) || []), ...((controller && controller.signals) || [])].map((s) => [s.name, s]));
+  const groups = [];
+  for (const g of (vocab && vocab.chart_groups) || []) {
+    const members = channels.filter((c) => specs.has(c) && specs.get(c).group === g.key);
+    if (!members.length) continue;
+    const right = members.filter((c) => specs.get(c).axis === 'right');
+    const left = members.filter((c) => specs.get(c).axis !== 'right');
+    const twoAxes = right.length > 0 && left.length > 0;
+    const unitOf = (c) => (specs.get(c).unit && specs.get(c).unit !== '-' ? specs.get(c).unit.replace('um', 'µm') : '');
+    const name = (list) => list.map((c) => `${c}${unitOf(c) ? ` (${unitOf(c)})` : ''}`).join(', ');
+    groups.push({
+      key: g.key, title: g.title,
+      sub: members.length > 1 ? (twoAxes ? `${name(left)} left, ${name(right)} right` : g.subtitle) : (specs.get(members[0]).help || members[0]),
+      y: { label: g.unit || unitOf(left[0] || right[0]), scale: twoAxes ? 'l' : undefined },
+      y2: twoAxes ? { label: unitOf(right[0]) || right[0], scale: 'r' } : null,
+      series: [...left, ...right],
+      scaleOf: twoAxes ? Object.fromEntries(members.map((c) => [c, right.includes(c) ? 'r' : 'l'])) : undefined,
+      height: HEIGHTS[g.key] || 160, labelMarkers: g.key === 'pos',
+    });
+  }
+  return groups;
 }

@@ -4,59 +4,42 @@
 import { get, post, schemas, ApiError } from '../api.js';
 import { h, clear, toast, controllerLabel, CONTROLLER_ORDER } from '../util.js';
 
-// Ranges mirror server/json/experiment_json.cpp; the server stays the authority (it also bounds
-// samples x channels per run, which only it knows).
-const GENERAL = [
-  { path: 'duration', label: 'Duration', unit: 's', min: 0, max: 1e5, help: 'Run time after t = 0.' },
-  { path: 'settle', label: 'Settle', unit: 's', min: 0, max: 1e5, help: 'Hold before t = 0: the reference holds its t = 0 value while the controller runs.' },
-  { path: 'dt', label: 'Sample period dt', unit: 's', min: 1e-6, max: 0.1, help: 'Control and sample period (0.0002 s = 5 kHz, the paper\'s).' },
-  { path: 'seed', label: 'Seed', unit: '', min: 0, max: 9007199254740991, integer: true, help: 'Seeds the sensor noise: same seed, same trace.' },
-];
-const POS = 1e4;
-const AMP = { name: 'amplitude', label: 'Amplitude', unit: 'um', min: 0, max: POS, help: 'Half the peak-to-peak range.' };
-const OFF = { name: 'offset', label: 'Offset', unit: 'um', min: -POS, max: POS, help: 'Centre of the motion.' };
-const FREQ = { name: 'frequency', label: 'Frequency', unit: 'Hz', min: 1e-4, max: 1e4, help: '' };
-const REFERENCES = {
-  sine: { label: 'Sine', help: 'xd = offset − amplitude·cos(2π f t): starts at rest at its lowest point.', fields: [AMP, FREQ, OFF] },
-  triangle: { label: 'Triangle', help: 'Constant-speed sweeps between offset ± amplitude.', fields: [AMP, FREQ, OFF] },
-  multisine: { label: 'Multisine', help: 'Sum of tones about an offset (the paper\'s hybrid 2 + 5 Hz).', fields: [{ ...OFF, help: 'Centre of the motion (5.5 um in the hybrid test).' }] },
-  step: {
-    label: 'Step', help: 'From initial to final at the given time.', fields: [
-      { name: 'initial', label: 'Initial', unit: 'um', min: -POS, max: POS, help: '' },
-      { name: 'final', label: 'Final', unit: 'um', min: -POS, max: POS, help: '' },
-      { name: 'time', label: 'Step time', unit: 's', min: 0, max: 1e6, help: '' },
-    ],
-  },
-  chirp: {
-    label: 'Chirp', help: 'Sine sweep from f0 to f1 over sweep_time.', fields: [AMP, OFF,
-      { name: 'f0', label: 'f0', unit: 'Hz', min: 0, max: 1e4, help: 'Start frequency.' },
-      { name: 'f1', label: 'f1', unit: 'Hz', min: 0, max: 1e4, help: 'End frequency.' },
-      { name: 'sweep_time', label: 'Sweep time', unit: 's', min: 1e-3, max: 1e6, help: '' }],
-  },
-};
-const TONE = [
-  { name: 'amplitude', label: 'Amplitude', unit: 'um', min: 0, max: POS, help: '' },
-  { name: 'frequency', label: 'Frequency', unit: 'Hz', min: 1e-4, max: 1e4, help: '' },
-];
-const DIST = [
-  { name: 'time', label: 'Step at', unit: 's', min: -1e5, max: 1e5, help: '' },
-  { name: 'amplitude', label: 'Amplitude', unit: 'um', min: -1e3, max: 1e3, help: 'Equivalent static displacement at the input.' },
-];
-const LIMITS = [
-  { path: 'limits.max_abs_u_cmd', label: 'Max |u command|', unit: 'V', min: 1e-3, max: 1e12, help: 'Beyond this the run ends as diverged.' },
-  { path: 'limits.max_abs_x', label: 'Max |x|', unit: 'um', min: 1e-3, max: 1e12, help: 'Beyond this the run ends as diverged.' },
-];
-const NOISE = { path: 'backend.noise_std', label: 'Sensor noise σ', unit: 'um', min: 0, max: 100, help: 'White Gaussian noise on x before the ADC.' };
+// Every field, label, unit, default and range below comes from the server (GET /api/schema, the
+// experiment field table parse_experiment reads); adopt() fills these once the schemas load. The
+// server stays the authority (it also bounds samples x channels per run, which only it knows).
+let GENERAL = [];
+let REFERENCES = {};
+let TONE = [];
+let DIST = [];
+let LIMITS = [];
+let NOISE = null;
+let METRICS = [];
+let MAX_TONES = 64;
+let MAX_DIST = 32;
+let SUGGESTED = { tones: [], disturbance: { type: 'step', time: 0, amplitude: 0 } };
+let DEFAULT_EXPERIMENT = null;
+let DEFAULT_CONTROLLER = '';
 
-const DEFAULT_EXPERIMENT = {
-  name: 'experiment', scenario: '', duration: 5, settle: 1, dt: 0.0002, seed: 1,
-  backend: { type: 'sim', plant: {}, noise_std: 0, quantize: true },
-  reference: { type: 'sine', amplitude: 2, frequency: 1, offset: 5 },
-  disturbances: [],
-  controller: { type: 'olnn_smc', params: {} },
-  metrics: { from: 0, to: 5 },
-  limits: { max_abs_u_cmd: 1e4, max_abs_x: 1e3 },
-};
+/** Takes the form's tables from GET /api/schema. */
+export function adopt(schema) {
+  GENERAL = schema.general.map((f) => ({ ...f, path: f.name }));
+  REFERENCES = Object.fromEntries(schema.references.filter((r) => r.form !== false).map((r) => [r.type, r]));
+  TONE = schema.tone;
+  DIST = schema.disturbance;
+  LIMITS = schema.limits.map((f) => ({ ...f, path: `limits.${f.name}` }));
+  NOISE = { ...schema.backend.find((f) => f.name === 'noise_std'), path: 'backend.noise_std' };
+  METRICS = schema.metrics.map((f) => ({ ...f, path: `metrics.${f.name}` }));
+  MAX_TONES = schema.max_tones;
+  MAX_DIST = schema.max_disturbances;
+  SUGGESTED = schema.suggested || SUGGESTED;
+  DEFAULT_CONTROLLER = schema.default_controller;
+  // The canonical default experiment, with plant and gains as "no overrides" (the form's view).
+  const d = clone(schema.default_experiment);
+  d.backend.plant = {};
+  d.controller = { type: DEFAULT_CONTROLLER, params: {} };
+  d.metrics = { from: d.metrics.from, to: d.duration };
+  DEFAULT_EXPERIMENT = d;
+}
 
 const clone = (o) => JSON.parse(JSON.stringify(o));
 
@@ -81,6 +64,7 @@ export async function mount(root, route) {
     root.append(h('div.form-banner', `Cannot load the schemas: ${e.message}`));
     return null;
   }
+  adopt(sch.experiment);
   const controllers = [...sch.controllers].sort((a, b) => orderOf(a.type) - orderOf(b.type));
   const plant = sch.plant;
   if (!plant.defaults) plant.defaults = Object.fromEntries((plant.params || []).map((q) => [q.name, q.default]));
@@ -253,7 +237,7 @@ export async function mount(root, route) {
       help.textContent = def.help;
       fieldsBox.append(h('div.form-grid', def.fields.map((f) => numberField({ ...f, path: `reference.${f.name}` }, ref[f.name] ?? defaultRef(type)[f.name]))));
       if (type === 'multisine') {
-        const tones = ref.tones && ref.tones.length ? ref.tones : [{ amplitude: 2, frequency: 2 }, { amplitude: 2, frequency: 5 }];
+        const tones = ref.tones && ref.tones.length ? ref.tones : clone(SUGGESTED.tones);
         ref.tones = tones;
         const list = h('div', { dataset: { list: 'tones' } });
         const drawTones = () => {
@@ -262,7 +246,7 @@ export async function mount(root, route) {
             h('b.small', { style: { width: '56px' } }, `tone ${i + 1}`),
             TONE.map((f) => numberField({ ...f, path: `reference.tones[${i}].${f.name}` }, t[f.name])),
             h('button.btn.btn-sm', { type: 'button', disabled: tones.length <= 1, 'aria-label': `Remove tone ${i + 1}`, on: { click: () => { readForm(); tones.splice(i, 1); drawTones(); onChange(); } } }, 'Remove'))));
-          list.append(h('div.list-row', h('button.btn.btn-sm', { type: 'button', disabled: tones.length >= 64, on: { click: () => { readForm(); tones.push({ amplitude: 1, frequency: 1 }); drawTones(); onChange(); } } }, '+ Add tone')));
+          list.append(h('div.list-row', h('button.btn.btn-sm', { type: 'button', disabled: tones.length >= MAX_TONES, on: { click: () => { readForm(); tones.push(Object.fromEntries(TONE.map((f) => [f.name, f.default]))); drawTones(); onChange(); } } }, '+ Add tone')));
         };
         drawTones();
         fieldsBox.append(h('h3', { style: { marginTop: '10px' } }, 'Tones'), list);
@@ -285,14 +269,14 @@ export async function mount(root, route) {
         h('b.small', { style: { width: '56px' } }, `step ${i + 1}`),
         DIST.map((f) => numberField({ ...f, path: `disturbances[${i}].${f.name}` }, d[f.name])),
         h('button.btn.btn-sm', { type: 'button', 'aria-label': `Remove disturbance ${i + 1}`, on: { click: () => { readForm(); dist.splice(i, 1); draw(); onChange(); } } }, 'Remove'))));
-      list.append(h('div.list-row', h('button.btn.btn-sm', { type: 'button', disabled: dist.length >= 32, on: { click: () => { readForm(); dist.push({ type: 'step', time: 2.5, amplitude: 1 }); draw(); onChange(); } } }, '+ Add input step')));
+      list.append(h('div.list-row', h('button.btn.btn-sm', { type: 'button', disabled: dist.length >= MAX_DIST, on: { click: () => { readForm(); dist.push(clone(SUGGESTED.disturbance)); draw(); onChange(); } } }, '+ Add input step')));
     };
     draw();
     return h('section.panel', h('h2', 'Disturbances'), list);
   }
 
   function controllerSection() {
-    const ctl = exp.controller || (exp.controller = { type: 'open_loop', params: {} });
+    const ctl = exp.controller || (exp.controller = { type: DEFAULT_CONTROLLER, params: {} });
     const info0 = controllers.find((c) => c.type === ctl.type) || controllers[0];
     const select = h('select', { id: 'f-controller-type', dataset: { path: 'controller.type', kind: 'select' } },
       controllers.map((c) => h('option', { value: c.type, selected: c.type === info0.type }, c.label || controllerLabel(c.type))));
@@ -350,8 +334,8 @@ export async function mount(root, route) {
     return h('section.panel', h('details', { open: false },
       h('summary', 'Metrics window and limits ', h('span.muted.small', `metrics over [${m.from ?? 0}, ${m.to ?? exp.duration}) s`)),
       h('div.form-grid', { style: { marginTop: '8px' } },
-        numberField({ path: 'metrics.from', label: 'Metrics from', unit: 's', min: -1e5, max: 1e5, help: 'Start of the window of e_RL, e_rms, e_max (steady state).' }, m.from ?? 0),
-        numberField({ path: 'metrics.to', label: 'Metrics to', unit: 's', min: -1e5, max: 1e5, help: 'End of the window (≤ duration).' }, m.to ?? exp.duration),
+        numberField(METRICS[0], m.from ?? METRICS[0].default),
+        numberField(METRICS[1], m.to ?? exp.duration),
         LIMITS.map((s) => numberField(s, exp.limits ? exp.limits[s.path.split('.')[1]] : undefined)))));
   }
 
@@ -459,9 +443,9 @@ function mergeDefaults(e) {
   const out = { ...clone(DEFAULT_EXPERIMENT), ...clone(e || {}) };
   out.backend = { ...DEFAULT_EXPERIMENT.backend, ...(e && e.backend) };
   out.backend.plant = { ...(out.backend.plant || {}) };
-  out.metrics = { from: 0, to: out.duration, ...(e && e.metrics) };
+  out.metrics = { from: DEFAULT_EXPERIMENT.metrics.from, to: out.duration, ...(e && e.metrics) };
   out.limits = { ...DEFAULT_EXPERIMENT.limits, ...(e && e.limits) };
-  out.controller = { type: 'open_loop', params: {}, ...(e && e.controller) };
+  out.controller = { type: DEFAULT_CONTROLLER, params: {}, ...(e && e.controller) };
   return out;
 }
 
@@ -471,13 +455,12 @@ function plantOverrides(plant, defaults) {
   return out;
 }
 
+/** The served defaults of a reference type (multisine: the paper's hybrid tones). */
 function defaultRef(type) {
-  switch (type) {
-    case 'step': return { initial: 3, final: 7, time: 0 };
-    case 'chirp': return { amplitude: 2, offset: 5, f0: 0.1, f1: 10, sweep_time: 5 };
-    case 'multisine': return { offset: 5.5, tones: [{ amplitude: 2, frequency: 2 }, { amplitude: 2, frequency: 5 }] };
-    default: return { amplitude: 2, frequency: 1, offset: 5 };
-  }
+  const def = REFERENCES[type];
+  const out = Object.fromEntries(((def && def.fields) || []).map((f) => [f.name, f.default]));
+  if (type === 'multisine') out.tones = clone(SUGGESTED.tones);
+  return out;
 }
 
 /** setPath(o, "a.b[2].c", v) */

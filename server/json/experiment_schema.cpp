@@ -1,0 +1,194 @@
+#include "json/experiment_schema.hpp"
+
+#include <stdexcept>
+
+#include "control/controller.hpp"
+#include "experiment/experiment_config.hpp"
+#include "experiment/paper_scenarios.hpp"
+#include "json/experiment_json.hpp"
+#include "plant/pea_stage.hpp"
+
+namespace pealab::json {
+
+namespace {
+constexpr double kPos = 1e4;  // um: far beyond any stroke, keeps arithmetic sane
+
+ExperimentSchema build() {
+  const ExperimentConfig e{};
+  const ReferenceConfig r{};
+  const DisturbanceConfig d{};
+  const DivergenceLimits l{};
+  const BackendConfig b{};
+  ExperimentSchema s;
+  s.general = {
+      {"duration", "Duration", "s", e.duration, 0.0, 1e5, "Run time after t = 0."},
+      {"settle", "Settle", "s", e.settle, 0.0, 1e5,
+       "Hold before t = 0: the reference holds its t = 0 value while the controller runs."},
+      {"dt", "Sample period dt", "s", e.dt, 1e-6, 0.1, "Control and sample period (0.0002 s = 5 kHz, the paper's)."},
+      {"seed", "Seed", "", static_cast<double>(e.seed), 0.0, 9007199254740991.0,
+       "Seeds the sensor noise: same seed, same trace.", true},
+  };
+  const FieldSpec amp{"amplitude", "Amplitude", "um", r.amplitude, 0.0, kPos, "Half the peak-to-peak range."};
+  const FieldSpec off{"offset", "Offset", "um", r.offset, -kPos, kPos, "Centre of the motion."};
+  const FieldSpec freq{"frequency", "Frequency", "Hz", r.frequency, 1e-4, 1e4, ""};
+  s.references = {
+      {"sine", "Sine", "xd = offset − amplitude·cos(2π f t): starts at rest at its lowest point.", {amp, freq, off}},
+      {"triangle", "Triangle", "Constant-speed sweeps between offset ± amplitude.", {amp, freq, off}},
+      {"multisine", "Multisine", "Sum of tones about an offset (the paper's hybrid 2 + 5 Hz).",
+       {{"offset", "Offset", "um", 5.5, -kPos, kPos, "Centre of the motion (5.5 um in the hybrid test)."}}},
+      {"step", "Step", "From initial to final at the given time.",
+       {{"initial", "Initial", "um", r.initial, -kPos, kPos, ""},
+        {"final", "Final", "um", r.final_value, -kPos, kPos, ""},
+        {"time", "Step time", "s", r.time, 0.0, 1e6, ""}}},
+      {"chirp", "Chirp", "Sine sweep from f0 to f1 over sweep_time.",
+       {amp, off,
+        {"f0", "f0", "Hz", r.frequency, 0.0, 1e4, "Start frequency."},
+        {"f1", "f1", "Hz", r.frequency_end, 0.0, 1e4, "End frequency."},
+        {"sweep_time", "Sweep time", "s", r.sweep_time, 1e-3, 1e6, ""}}},
+      {"samples", "Samples", "Positions (um) every dt seconds, held between samples.",
+       {{"dt", "Sample spacing", "s", r.sample_dt, 1e-6, 1e3, ""}}},
+  };
+  s.tone = {{"amplitude", "Amplitude", "um", 0.0, 0.0, kPos, ""}, {"frequency", "Frequency", "Hz", 1.0, 1e-4, 1e4, ""}};
+  s.disturbance = {{"time", "Step at", "s", d.time, -1e5, 1e5, ""},
+                   {"amplitude", "Amplitude", "um", d.amplitude, -1e3, 1e3, "Equivalent static displacement at the input."}};
+  s.metrics = {{"from", "Metrics from", "s", MetricsWindow{}.from, -1e5, 1e5,
+                "Start of the window of e_RL, e_rms, e_max (steady state); within [−settle, duration)."},
+               {"to", "Metrics to", "s", e.duration, -1e5, 1e5,
+                "End of the window (default: the end of the run); after metrics.from."}};
+  s.limits = {{"max_abs_u_cmd", "Max |u command|", "V", l.max_abs_u_cmd, 1e-3, 1e12, "Beyond this the run ends as diverged."},
+              {"max_abs_x", "Max |x|", "um", l.max_abs_x, 1e-3, 1e12, "Beyond this the run ends as diverged."}};
+  s.backend = {{"noise_std", "Sensor noise σ", "um", b.noise_std, 0.0, 100.0, "White Gaussian noise on x before the ADC."}};
+  s.default_controller = ControllerConfig{}.type;
+  return s;
+}
+
+nlohmann::json fields_json(const std::vector<FieldSpec>& fs) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& f : fs)
+    a.push_back({{"name", f.name}, {"label", f.label}, {"unit", f.unit}, {"default", f.def}, {"min", f.min},
+                 {"max", f.max}, {"help", f.help}, {"integer", f.integer}});
+  return a;
+}
+
+nlohmann::json number_schema(const FieldSpec& f) {
+  nlohmann::json o = {{"type", f.integer ? "integer" : "number"}, {"minimum", f.min}, {"maximum", f.max},
+                      {"default", f.def}};
+  std::string d = f.label;
+  if (!f.unit.empty()) d += " (" + f.unit + ")";
+  if (!f.help.empty()) d += ". " + f.help;
+  o["description"] = d;
+  return o;
+}
+
+nlohmann::json object_schema(const std::vector<FieldSpec>& fs) {
+  nlohmann::json props = nlohmann::json::object();
+  for (const auto& f : fs) props[f.name] = number_schema(f);
+  return {{"type", "object"}, {"additionalProperties", false}, {"properties", props}};
+}
+}  // namespace
+
+const ExperimentSchema& experiment_schema() {
+  static const ExperimentSchema s = build();
+  return s;
+}
+
+const FieldSpec& field(const std::vector<FieldSpec>& fields, std::string_view name) {
+  for (const auto& f : fields)
+    if (f.name == name) return f;
+  throw std::logic_error("no experiment field '" + std::string(name) + "'");
+}
+
+const ReferenceSpec* reference_spec(std::string_view type) {
+  for (const auto& r : experiment_schema().references)
+    if (r.type == type) return &r;
+  return nullptr;
+}
+
+nlohmann::json schema_json() {
+  const auto& s = experiment_schema();
+  nlohmann::json refs = nlohmann::json::array();
+  for (const auto& r : s.references)
+    refs.push_back({{"type", r.type}, {"label", r.label}, {"help", r.help}, {"fields", fields_json(r.fields)},
+                    {"form", r.type != "samples"}});  // samples need a stored array: not typed in a form
+  // What the form suggests for a new tone list or input step: the paper's hybrid test.
+  nlohmann::json suggested = {{"tones", nlohmann::json::array()},
+                              {"disturbance", {{"type", "step"}, {"time", 2.5}, {"amplitude", 1.0}}}};
+  for (const auto& sc : paper_scenarios())
+    if (sc.config.reference.type == ReferenceConfig::Type::kMultisine) {
+      for (const auto& t : sc.config.reference.tones)
+        suggested["tones"].push_back({{"amplitude", t.amplitude}, {"frequency", t.frequency}});
+      if (!sc.config.disturbances.empty())
+        suggested["disturbance"] = {{"type", "step"}, {"time", sc.config.disturbances[0].time},
+                                    {"amplitude", sc.config.disturbances[0].amplitude}};
+    }
+  nlohmann::json groups = nlohmann::json::array();
+  for (const auto& g : chart_groups())
+    groups.push_back({{"key", g.key}, {"title", g.title}, {"subtitle", g.subtitle}, {"unit", g.unit}});
+  return {
+      {"general", fields_json(s.general)},
+      {"references", refs},
+      {"tone", fields_json(s.tone)},
+      {"max_tones", s.max_tones},
+      {"disturbance", fields_json(s.disturbance)},
+      {"max_disturbances", s.max_disturbances},
+      {"metrics", fields_json(s.metrics)},
+      {"limits", fields_json(s.limits)},
+      {"backend", fields_json(s.backend)},
+      {"default_controller", s.default_controller},
+      {"suggested", suggested},
+      {"default_experiment", to_json(parse_experiment(nlohmann::json::object()))},
+      {"channels", to_json(fixed_channels())},
+      {"chart_groups", groups},
+      {"statuses", {"queued", "running", "completed", "diverged", "stopped", "failed", "interrupted"}},
+      {"metric_names",
+       {{{"name", "e_rl"}, {"label", "e_RL"}, {"unit", "%"}, {"help", "relative tracking error, eq. (51)"}},
+        {{"name", "e_rms"}, {"label", "e_rms"}, {"unit", "um"}, {"help", "RMS tracking error"}},
+        {{"name", "e_max"}, {"label", "e_max"}, {"unit", "um"}, {"help", "largest |e|"}},
+        {{"name", "u_rms"}, {"label", "u_rms"}, {"unit", "V"}, {"help", "RMS input"}},
+        {{"name", "du_max"}, {"label", "du_max"}, {"unit", "V"}, {"help", "largest input jump between samples"}},
+        {{"name", "stroke"}, {"label", "stroke"}, {"unit", "um"}, {"help", "max x - min x"}}}},
+  };
+}
+
+nlohmann::json experiment_openapi_schema() {
+  const auto& s = experiment_schema();
+  nlohmann::json props = nlohmann::json::object();
+  props["name"] = {{"type", "string"}, {"maxLength", 200}, {"default", "experiment"}};
+  props["scenario"] = {{"type", "string"}, {"maxLength", 100}, {"default", ""}};
+  for (const auto& f : s.general) props[f.name] = number_schema(f);
+  nlohmann::json one_of = nlohmann::json::array();
+  for (const auto& r : s.references) {
+    auto o = object_schema(r.fields);
+    o["properties"]["type"] = {{"type", "string"}, {"enum", {r.type}}};
+    if (r.type == "multisine")
+      o["properties"]["tones"] = {{"type", "array"}, {"minItems", 1}, {"maxItems", s.max_tones}, {"items", object_schema(s.tone)}};
+    if (r.type == "samples")
+      o["properties"]["values"] = {{"type", "array"}, {"minItems", 1}, {"maxItems", 10000000}, {"items", {{"type", "number"}}}};
+    o["description"] = r.label + ": " + r.help;
+    one_of.push_back(o);
+  }
+  props["reference"] = {{"oneOf", one_of}, {"description", "default type: " + s.references.front().type}};
+  auto dist = object_schema(s.disturbance);
+  dist["properties"]["type"] = {{"type", "string"}, {"enum", {"step"}}};
+  props["disturbances"] = {{"type", "array"}, {"maxItems", s.max_disturbances}, {"items", dist}};
+  auto backend = object_schema(s.backend);
+  backend["properties"]["type"] = {{"type", "string"}, {"enum", {"sim"}}, {"default", "sim"}};
+  backend["properties"]["quantize"] = {{"type", "boolean"}, {"default", true}};
+  backend["properties"]["plant"] = {{"type", "object"}, {"description", "plant parameters, see GET /api/plant"}};
+  props["backend"] = backend;
+  nlohmann::json types = nlohmann::json::array();
+  for (const auto& c : controller_registry()) types.push_back(std::string(c.type));
+  props["controller"] = {{"type", "object"},
+                         {"additionalProperties", false},
+                         {"properties",
+                          {{"type", {{"type", "string"}, {"enum", types}, {"default", s.default_controller}}},
+                           {"params", {{"type", "object"}, {"description", "parameters, see GET /api/controllers"}}}}}};
+  props["metrics"] = object_schema(s.metrics);
+  props["limits"] = object_schema(s.limits);
+  return {{"type", "object"},
+          {"additionalProperties", false},
+          {"description", "An experiment (generated from the server's field table; GET /api/schema serves the same)."},
+          {"properties", props}};
+}
+
+}  // namespace pealab::json

@@ -1,0 +1,89 @@
+#include "plugins/plugin_loader.hpp"
+
+#include <dlfcn.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <set>
+
+#include "control/plugin_adapter.hpp"
+#include "plugins/sha256.hpp"
+
+namespace pealab::plugins {
+
+namespace fs = std::filesystem;
+
+LoadedPlugin load_plugin(const std::string& path) {
+  std::error_code ec;
+  const fs::path abs = fs::absolute(path, ec);
+  const std::string file = ec ? path : abs.lexically_normal().string();
+  const auto refuse = [&](const std::string& why) { return PluginError("plugin " + file + ": " + why); };
+  if (!fs::is_regular_file(file, ec)) throw refuse("not a regular file");
+  LoadedPlugin out;
+  out.file = file;
+  try {
+    out.sha256 = sha256_file(file);
+  } catch (const std::exception& e) {
+    throw refuse(e.what());
+  }
+  void* handle = dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (!handle) {
+    const char* err = dlerror();
+    throw refuse(std::string("cannot be loaded: ") + (err ? err : "dlopen failed"));
+  }
+  // Refused plugins are closed again; accepted ones stay loaded for the life of the process
+  // (their descriptors and code are referenced by the registry and by runs).
+  const auto close_and = [&](const std::string& why) {
+    dlclose(handle);
+    return refuse(why);
+  };
+  dlerror();
+  void* sym = dlsym(handle, "pealab_plugin_entry");
+  if (!sym) throw close_and("no entry point: it must export extern \"C\" const pealab_plugin* pealab_plugin_entry(void)");
+  const pealab_plugin* p = nullptr;
+  try {
+    p = reinterpret_cast<pealab_plugin_entry_fn>(sym)();
+  } catch (...) {
+    throw close_and("pealab_plugin_entry threw");
+  }
+  if (!p) throw close_and("pealab_plugin_entry returned null");
+  if (p->abi_version != PEALAB_PLUGIN_ABI_VERSION)
+    throw close_and("built for plugin ABI " + std::to_string(p->abi_version) + ", this pealab has ABI " +
+                    std::to_string(PEALAB_PLUGIN_ABI_VERSION) + " (rebuild it against this SDK)");
+  if (p->descriptor_size != sizeof(PluginDescriptor))
+    throw close_and("descriptor size " + std::to_string(p->descriptor_size) + " does not match this pealab's " +
+                    std::to_string(sizeof(PluginDescriptor)) + " (rebuild it against this SDK)");
+  if (p->count == 0 || !p->controllers) throw close_and("declares no controllers");
+  out.name = p->name ? p->name : "";
+  std::set<std::string> seen;
+  for (std::size_t i = 0; i < p->count; ++i) {
+    const PluginDescriptor& d = p->controllers[i];
+    if (auto problem = check_descriptor(d)) throw close_and("controller " + std::to_string(i) + ": " + *problem);
+    if (!d.create) throw close_and("controller '" + std::string(d.type) + "' has no create function");
+    const std::string type(d.type);
+    if (!seen.insert(type).second) throw close_and("declares controller type '" + type + "' twice");
+    if (const auto* old = find_controller(type))
+      throw close_and("duplicate controller type '" + type + "'" +
+                      (old->plugin_file.empty() ? " (a built-in)" : " (already loaded from " + old->plugin_file + ")"));
+  }
+  for (std::size_t i = 0; i < p->count; ++i) {
+    const auto& reg = register_controller(PluginAdapter::wrap(p->controllers[i], out.file, out.sha256));
+    out.types.emplace_back(reg.type);
+  }
+  return out;
+}
+
+std::vector<LoadedPlugin> load_plugin_dir(const std::string& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw PluginError("plugins directory '" + dir + "' is not a directory");
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.is_regular_file() && e.path().extension() == ".so") files.push_back(e.path());
+  if (ec) throw PluginError("plugins directory '" + dir + "': " + ec.message());
+  std::sort(files.begin(), files.end());
+  std::vector<LoadedPlugin> out;
+  for (const auto& f : files) out.push_back(load_plugin(f.string()));
+  return out;
+}
+
+}  // namespace pealab::plugins

@@ -1,0 +1,28 @@
+# Controller plugins built in-tree for the loader's tests, and the out-of-tree SDK test.
+set(kinds throws=1 bad_abi=2 duplicate=3 bad_schema=4 throw_reset=5 no_entry=6)
+set(PEALAB_TEST_PLUGINS "")
+foreach(k IN LISTS kinds)
+  string(REPLACE "=" ";" kv ${k})
+  list(GET kv 0 name)
+  list(GET kv 1 num)
+  add_library(test_plugin_${name} MODULE test_plugins.cpp)
+  target_compile_definitions(test_plugin_${name} PRIVATE TEST_PLUGIN_KIND=${num})
+  target_include_directories(test_plugin_${name} PRIVATE ${PROJECT_SOURCE_DIR}/core)
+  target_link_libraries(test_plugin_${name} PRIVATE Eigen3::Eigen)
+  set_target_properties(test_plugin_${name} PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hidden)
+  list(APPEND PEALAB_TEST_PLUGINS "$<TARGET_FILE:test_plugin_${name}>")
+endforeach()
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+string(REPLACE ";" "," PEALAB_TEST_PLUGIN_LIST "${PEALAB_TEST_PLUGINS}")
+add_test(NAME server_plugins_test COMMAND Python3::Interpreter -B ${CMAKE_CURRENT_SOURCE_DIR}/plugins_test.py -v)
+set_tests_properties(server_plugins_test PROPERTIES
+  ENVIRONMENT "PEALAB_BIN=$<TARGET_FILE:pealab>;PEALAB_TEST_PLUGINS=${PEALAB_TEST_PLUGIN_LIST}"
+  TIMEOUT 120 LABELS server)
+
+# The SDK end to end: install to a temporary prefix, build the example plugin out of tree against
+# it, run the paper's 1 Hz sine with it (CLI and server).
+add_test(NAME sdk_example_plugin_test
+         COMMAND Python3::Interpreter -B ${CMAKE_CURRENT_SOURCE_DIR}/sdk_example_test.py -v)
+set_tests_properties(sdk_example_plugin_test PROPERTIES
+  ENVIRONMENT "PEALAB_BIN=$<TARGET_FILE:pealab>;PEALAB_BUILD_DIR=${PROJECT_BINARY_DIR};PEALAB_SOURCE_DIR=${PROJECT_SOURCE_DIR};CMAKE_COMMAND=${CMAKE_COMMAND};PEALAB_WEB_ROOT=${PROJECT_SOURCE_DIR}/web"
+  TIMEOUT 600 LABELS server)

@@ -1,0 +1,69 @@
+// Plugins for tests/server/plugins/plugins_test.py, one per TEST_PLUGIN_KIND: a good one whose
+// step throws after 100 samples (or in reset), and the refused kinds (wrong ABI, duplicate type,
+// a default out of range). no_entry is built without the entry point.
+#include <array>
+#include <stdexcept>
+
+#include "control/plugin_api.hpp"
+
+namespace {
+using namespace pealab;
+
+constexpr std::array<ParamSpec, 1> kSchema{{
+#if TEST_PLUGIN_KIND == 4  // bad_schema
+    {"gain", "V/um", 50.0, 0.0, 10.0, "proportional gain (default out of range on purpose)"},
+#else
+    {"gain", "V/um", 0.5, 0.0, 10.0, "proportional gain"},
+#endif
+}};
+constexpr std::array<SignalSpec, 1> kSignals{{{"count", "-", "", "samples so far"}}};
+
+class Thrower final : public PluginController {
+ public:
+  explicit Thrower(std::span<const double> v) : gain_(v[0]) {}
+  void reset(double, double u_hold) override {
+#if TEST_PLUGIN_KIND == 5  // throw_reset
+    throw std::runtime_error("reset refuses on purpose");
+#endif
+    u_ = u_hold;
+    count_[0] = 0;
+  }
+  double step(const Measurement& y, const Setpoint& r) override {
+    if (++count_[0] > 100) throw std::runtime_error("step 101 throws on purpose");
+    return u_ + gain_ * (r.xd - y.x);
+  }
+  std::span<const double> internals() const override { return count_; }
+  void set_params(std::span<const double> v) override { gain_ = v[0]; }
+
+ private:
+  double gain_, u_ = 0.0;
+  std::array<double, 1> count_{};
+};
+
+std::unique_ptr<PluginController> create(std::span<const double> v) { return std::make_unique<Thrower>(v); }
+
+#if TEST_PLUGIN_KIND == 3  // duplicate
+#define TYPE_NAME "pid_dob"
+#elif TEST_PLUGIN_KIND == 5
+#define TYPE_NAME "test_throw_reset"
+#else
+#define TYPE_NAME "test_throws"
+#endif
+
+const std::array<PluginDescriptor, 1> kDescriptors{{
+    {{TYPE_NAME, "Test thrower", "proportional control that throws at step 101 (tests only)", kSchema, kSignals,
+      {}, {}, nullptr, 100},
+     &create},
+}};
+}  // namespace
+
+#if TEST_PLUGIN_KIND == 2  // bad_abi
+extern "C" __attribute__((visibility("default"))) const pealab_plugin* pealab_plugin_entry(void) {
+  static const pealab_plugin p{PEALAB_PLUGIN_ABI_VERSION + 41, sizeof(PluginDescriptor), "bad_abi", 1, kDescriptors.data()};
+  return &p;
+}
+#elif TEST_PLUGIN_KIND == 6  // no_entry
+extern "C" __attribute__((visibility("default"))) int not_the_entry_point(void) { return static_cast<int>(kDescriptors.size()); }
+#else
+PEALAB_PLUGIN("test_plugin", kDescriptors)
+#endif
