@@ -21,8 +21,10 @@ struct TuneOptions {
 
 int run(const TuneOptions& o) {
   if (tuning_space(o.controller).empty()) {
-    std::cerr << "pealab tune: no tuning space for controller '" << o.controller
-              << "' (allowed: pid_dob, asmc, olnn_smc)\n";
+    std::string allowed;  // every registered controller with a tuning space in its descriptor
+    for (const auto& d : controller_registry())
+      if (!d.tuning.empty()) allowed += (allowed.empty() ? "" : ", ") + std::string(d.type);
+    std::cerr << "pealab tune: no tuning space for controller '" << o.controller << "' (allowed: " << allowed << ")\n";
     return kExitBadInput;
   }
   const auto t0 = std::chrono::steady_clock::now();
@@ -51,7 +53,7 @@ void add_tune_command(CLI::App& app) {
       "tune",
       "Search a controller's gains on the common objective (mean log10 e_rms over the paper's sines; saturation, "
       "chattering and divergence penalised): random search then Nelder-Mead; prints the preset JSON");
-  cmd->add_option("--controller", opts->controller, "pid_dob, asmc or olnn_smc")->required();
+  cmd->add_option("--controller", opts->controller, "a controller type with a tuning space (GET /api/controllers: tuning)")->required();
   cmd->add_option("--budget", opts->budget, "objective evaluations (each: the four sine runs); same for every controller")
       ->check(CLI::Range(2, 100000));
   cmd->add_option("--seed", opts->seed, "random seed (same seed and budget: same preset)")

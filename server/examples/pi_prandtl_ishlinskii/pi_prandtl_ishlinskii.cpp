@@ -27,31 +27,33 @@ enum Param : std::size_t {
   kParamCount
 };
 
-// Defaults: `pi_fit --operators 4` on the open-loop 1 Hz sine of the simulated stage (see README).
+// Defaults: `pi_fit ol.csv --operators 4 --from 1.0` on the open-loop 1 Hz sine of the simulated
+// stage (README "Write your own controller"; r5..r8 continue the even spacing, unused at n = 4);
+// kp, ki by hand: crossover ~ 20 Hz, below the stage's 28 Hz resonance.
 constexpr std::array<ParamSpec, kParamCount> kSchema{{
     {"kp", "V/um", 0.1, 0.0, 100.0, "proportional gain of the feedback"},
-    {"ki", "V/(um s)", 60.0, 0.0, 1e6, "integral gain of the feedback (crossover ~ ki a/k rad/s)"},
+    {"ki", "V/(um s)", 120.0, 0.0, 1e6, "integral gain of the feedback (crossover ~ ki a/k rad/s)"},
     {"u_min", "V", 0.0, -1000.0, 1000.0, "actuator range low end (anti-windup)"},
     {"u_max", "V", 10.0, -1000.0, 1000.0, "actuator range high end (anti-windup)"},
     {"n", "-", 4.0, 0.0, 8.0, "play operators beyond the linear one (0: a linear inverse)", true},
-    {"x0", "um", 0.0, -1e4, 1e4, "model offset: x = x0 + sum w_i z_{r_i}[u]"},
-    {"w0", "um/V", 1.05, 1e-6, 1e6, "weight of the linear operator r_0 = 0"},
-    {"w1", "um/V", 0.0, -1e6, 1e6, "weight of play operator 1"},
-    {"w2", "um/V", 0.0, -1e6, 1e6, "weight of play operator 2"},
-    {"w3", "um/V", 0.0, -1e6, 1e6, "weight of play operator 3"},
-    {"w4", "um/V", 0.0, -1e6, 1e6, "weight of play operator 4"},
+    {"x0", "um", -0.006645, -1e4, 1e4, "model offset: x = x0 + sum w_i z_{r_i}[u]"},
+    {"w0", "um/V", 0.7190, 1e-6, 1e6, "weight of the linear operator r_0 = 0"},
+    {"w1", "um/V", 0.3346, -1e6, 1e6, "weight of play operator 1"},
+    {"w2", "um/V", -0.06166, -1e6, 1e6, "weight of play operator 2"},
+    {"w3", "um/V", 0.1207, -1e6, 1e6, "weight of play operator 3"},
+    {"w4", "um/V", -0.06422, -1e6, 1e6, "weight of play operator 4"},
     {"w5", "um/V", 0.0, -1e6, 1e6, "weight of play operator 5"},
     {"w6", "um/V", 0.0, -1e6, 1e6, "weight of play operator 6"},
     {"w7", "um/V", 0.0, -1e6, 1e6, "weight of play operator 7"},
     {"w8", "um/V", 0.0, -1e6, 1e6, "weight of play operator 8"},
-    {"r1", "V", 0.5, 0.0, 1e3, "threshold of play operator 1"},
-    {"r2", "V", 1.0, 0.0, 1e3, "threshold of play operator 2"},
-    {"r3", "V", 1.5, 0.0, 1e3, "threshold of play operator 3"},
-    {"r4", "V", 2.0, 0.0, 1e3, "threshold of play operator 4"},
-    {"r5", "V", 2.5, 0.0, 1e3, "threshold of play operator 5"},
-    {"r6", "V", 3.0, 0.0, 1e3, "threshold of play operator 6"},
-    {"r7", "V", 3.5, 0.0, 1e3, "threshold of play operator 7"},
-    {"r8", "V", 4.0, 0.0, 1e3, "threshold of play operator 8"},
+    {"r1", "V", 0.3807, 0.0, 1e3, "threshold of play operator 1"},
+    {"r2", "V", 0.7613, 0.0, 1e3, "threshold of play operator 2"},
+    {"r3", "V", 1.142, 0.0, 1e3, "threshold of play operator 3"},
+    {"r4", "V", 1.523, 0.0, 1e3, "threshold of play operator 4"},
+    {"r5", "V", 1.904, 0.0, 1e3, "threshold of play operator 5"},
+    {"r6", "V", 2.284, 0.0, 1e3, "threshold of play operator 6"},
+    {"r7", "V", 2.665, 0.0, 1e3, "threshold of play operator 7"},
+    {"r8", "V", 3.046, 0.0, 1e3, "threshold of play operator 8"},
 }};
 
 constexpr std::array<SignalSpec, 3> kSignals{{

@@ -154,3 +154,31 @@ TEST_F(Layers, PidDobRefusesUMaxBelowUMinLive) {  // issue 9's symptom
   EXPECT_EQ(Json::parse(bad.body)["field"], "u_max");
   call("POST", base + "/stop");
 }
+
+TEST_F(Layers, ExperimentFieldsAreOneTable) {
+  const Json s = get("/api/schema");
+  // Every default the form shows is what the parser fills in, field by field.
+  const Json d = s["default_experiment"];
+  for (const auto& f : s["general"]) EXPECT_EQ(d[f["name"].get<std::string>()], f["default"]) << f["name"];
+  for (const auto& f : s["limits"]) EXPECT_EQ(d["limits"][f["name"].get<std::string>()], f["default"]) << f["name"];
+  EXPECT_EQ(d["controller"]["type"], s["default_controller"]);
+  EXPECT_EQ(s["default_controller"], ControllerConfig{}.type);
+  for (const auto& r : s["references"]) {
+    if (!r["form"].get<bool>()) continue;
+    const auto cfg = json::parse_experiment({{"reference", {{"type", r["type"]}}}});
+    const Json ref = json::to_json(cfg)["reference"];
+    for (const auto& f : r["fields"]) EXPECT_EQ(ref[f["name"].get<std::string>()], f["default"]) << r["type"] << "." << f["name"];
+  }
+  // The chirp's f0 that used to disagree (1 Hz in core, 0.1 Hz at the JSON edge): one value now.
+  EXPECT_EQ(json::field(json::reference_spec("chirp")->fields, "f0").def, ReferenceConfig{}.frequency);
+  // Ranges too: the parser refuses just beyond the served maximum, naming the field.
+  for (const auto& f : s["general"]) {
+    if (f["integer"].get<bool>()) continue;
+    try {
+      json::parse_experiment({{f["name"].get<std::string>(), f["max"].get<double>() * 1.5 + 1.0}});
+      ADD_FAILURE() << f["name"] << " beyond max accepted";
+    } catch (const json::ConfigError& e) {
+      EXPECT_EQ(e.field(), f["name"].get<std::string>());
+    }
+  }
+}
