@@ -45,7 +45,7 @@ constexpr std::array<TuneDim, 8> kTuning{{
 const ControllerRegistrar kRegistrar{{
     {"asmc", "ASMC", "adaptive sliding mode control with a nominal-model servo (eq. 47, Section 5.1.2)",
      kSchema, kSignals, kTuning, {}, nullptr, 2},
-    &make_controller_of<Asmc>}};
+    &make_controller_of<Asmc>, "", ""}};  // built in: no plugin file
 }  // namespace
 
 ParamSchema Asmc::param_schema() noexcept { return kSchema; }

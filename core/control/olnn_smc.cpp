@@ -65,7 +65,7 @@ std::optional<ParamError> validate(std::span<const double> v) { return check_u_r
 const ControllerRegistrar kRegistrar{{
     {"olnn_smc", "OLNN-SMC", "online neural network (eqs. 8-17) + adaptive sliding mode (eqs. 28, 43, 44)",
      kSchema, kSignals, kTuning, {}, &validate, 3},
-    &make_controller_of<OlnnSmc>}};
+    &make_controller_of<OlnnSmc>, "", ""}};  // built in: no plugin file
 }  // namespace
 
 ParamSchema OlnnSmc::param_schema() noexcept { return kSchema; }

@@ -15,7 +15,7 @@ namespace {
 const ControllerRegistrar kRegistrar{{
     {"open_loop", "Open loop", "u = xd k/a: static inverse of the identified DC gain (no feedback)",
      kSchema, {}, {}, {}, nullptr, 0},
-    &make_controller_of<OpenLoop>}};
+    &make_controller_of<OpenLoop>, "", ""}};  // built in: no plugin file
 }  // namespace
 
 }  // namespace pealab

@@ -39,7 +39,7 @@ std::optional<ParamError> validate(std::span<const double> v) { return check_u_r
 const ControllerRegistrar kRegistrar{{
     {"pid_dob", "PID+DOB", "PID (eq. 46) with a disturbance observer on the identified model (eq. 45, Section 5.1.1)",
      kSchema, kSignals, kTuning, {}, &validate, 1},
-    &make_controller_of<PidDob>}};
+    &make_controller_of<PidDob>, "", ""}};  // built in: no plugin file
 }  // namespace
 
 ParamSchema PidDob::param_schema() noexcept { return kSchema; }

@@ -71,7 +71,7 @@ int run(const RunOptions& o) {
                         {"status", fault ? "failed" : to_string(exp.status())},
                         {"metrics", json::to_json(exp.metrics())},
                         {"steps", exp.steps_done()}};
-  if (fault) out["reason"] = fault;
+  if (fault) out["reason"] = fault;  // a plugin threw in step: exit status 1 below
   else if (exp.status() == RunStatus::kDiverged) out["reason"] = exp.divergence_reason();
   if (const auto* info = find_controller(cfg.controller.type); info && !info->plugin_file.empty()) {
     out["plugin_file"] = info->plugin_file;
@@ -89,7 +89,7 @@ int run(const RunOptions& o) {
       return 1;
     }
   }
-  return 0;
+  return fault ? 1 : 0;
 }
 }  // namespace
 
@@ -98,7 +98,9 @@ void add_run_command(CLI::App& app) {
   auto* cmd = app.add_subcommand("run", "Run one experiment headless and print its status and metrics as JSON");
   cmd->add_option("config", opts->config, "experiment JSON file ('-' for stdin)")->required();
   cmd->add_option("--trace", opts->trace, "write every recorded channel to this CSV file (header row, t in s)");
-  cmd->add_option("--plugin", opts->plugins, "load a controller plugin (.so) first (repeatable; trusted code)");
+  // One file per --plugin (repeatable), so `--plugin a.so config.json` keeps the config positional.
+  cmd->add_option("--plugin", opts->plugins, "load a controller plugin (.so) first (repeatable; trusted code)")
+      ->allow_extra_args(false);
   cmd->callback([opts] {
     const int rc = run(*opts);
     if (rc != 0) throw CLI::RuntimeError(rc);

@@ -5,6 +5,9 @@
 #include "control/controller.hpp"
 #include "experiment/experiment_config.hpp"
 #include "experiment/paper_scenarios.hpp"
+#include "experiment/paper_suite.hpp"
+
+#include <cmath>
 #include "json/experiment_json.hpp"
 #include "plant/pea_stage.hpp"
 
@@ -124,6 +127,23 @@ nlohmann::json schema_json() {
   nlohmann::json groups = nlohmann::json::array();
   for (const auto& g : chart_groups())
     groups.push_back({{"key", g.key}, {"title", g.title}, {"subtitle", g.subtitle}, {"unit", g.unit}});
+  // The paper's Table 2 as printed (core/experiment/paper_suite.cpp), for the dashboard's
+  // "paper" figures: {metric: {scenario: {controller: value}}} and its rows in order.
+  nlohmann::json table2 = {{"e_rl", nlohmann::json::object()}, {"e_rms", nlohmann::json::object()},
+                           {"e_max", nlohmann::json::object()}};
+  nlohmann::json rows = nlohmann::json::array();
+  for (const char* metric : {"e_rl", "e_rms"})
+    for (auto id : suite_sine_ids())
+      rows.push_back({metric, std::string(metric) == "e_rl" ? "%" : "um", std::string(id)});
+  rows.push_back({"e_max", "um", std::string(kHybridId)});
+  for (const auto& sc : paper_scenarios())
+    for (const auto& c : controller_registry())
+      if (auto p = paper_table2(c.type, sc.id)) {
+        const std::string type(c.type);
+        if (std::isfinite(p->e_rl)) table2["e_rl"][sc.id][type] = p->e_rl;
+        if (std::isfinite(p->e_rms)) table2["e_rms"][sc.id][type] = p->e_rms;
+        if (std::isfinite(p->e_max)) table2["e_max"][sc.id][type] = p->e_max;
+      }
   return {
       {"general", fields_json(s.general)},
       {"references", refs},
@@ -142,11 +162,14 @@ nlohmann::json schema_json() {
       {"statuses", {"queued", "running", "completed", "diverged", "stopped", "failed", "interrupted"}},
       {"metric_names",
        {{{"name", "e_rl"}, {"label", "e_RL"}, {"unit", "%"}, {"help", "relative tracking error, eq. (51)"}},
-        {{"name", "e_rms"}, {"label", "e_rms"}, {"unit", "um"}, {"help", "RMS tracking error"}},
-        {{"name", "e_max"}, {"label", "e_max"}, {"unit", "um"}, {"help", "largest |e|"}},
+        {{"name", "e_rms"}, {"label", "e_rms"}, {"unit", "µm"}, {"help", "RMS tracking error"}},
+        {{"name", "e_max"}, {"label", "e_max"}, {"unit", "µm"}, {"help", "largest |e|"}},
         {{"name", "u_rms"}, {"label", "u_rms"}, {"unit", "V"}, {"help", "RMS input"}},
-        {{"name", "du_max"}, {"label", "du_max"}, {"unit", "V"}, {"help", "largest input jump between samples"}},
-        {{"name", "stroke"}, {"label", "stroke"}, {"unit", "um"}, {"help", "max x - min x"}}}},
+        {{"name", "du_max"}, {"label", "Δu_max"}, {"unit", "V"}, {"help", "largest input jump between samples"}},
+        {{"name", "stroke"}, {"label", "stroke"}, {"unit", "µm"}, {"help", "max x - min x"}},
+        {{"name", "samples"}, {"label", "samples"}, {"unit", ""}, {"help", "samples in the metrics window"}}}},
+      {"paper_table2", table2},
+      {"table2_rows", rows},
   };
 }
 

@@ -1,4 +1,5 @@
 // Small helpers shared by the views: DOM building, number and date formatting, labels.
+import { setPaper } from './paper.js';
 
 /** h('div.cls#id', {attrs, on: {click}}, ...children): a tiny hyperscript. */
 export function h(spec, attrs, ...children) {
@@ -88,6 +89,7 @@ export function setVocabulary(sch) {
   for (const c of (sch && sch.controllers) || []) { CONTROLLER_LABELS[c.type] = c.label || c.type; CONTROLLER_ORDER.push(c.type); }
   SCENARIO_ORDER.length = 0;
   for (const p of (sch && sch.presets) || []) { SCENARIO_LABELS[p.id] = p.label || p.title || p.id; SCENARIO_ORDER.push(p.id); }
+  setPaper(sch && sch.experiment);
 }
 
 export const FINISHED = new Set(['completed', 'diverged', 'stopped', 'failed', 'interrupted']);

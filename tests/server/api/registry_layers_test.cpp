@@ -80,7 +80,9 @@ TEST(RegistryLayers, JsonEdgeAndCliParseAndCheckIt) {
     EXPECT_EQ(e.field(), "controller.params.hi");
   }
   // And in the constructor path (create_controller), which every run goes through.
-  EXPECT_THROW(Experiment(ExperimentConfig{.controller = {"test_gain", {0.1, 0.0, 5.0, 4.0}}}), std::invalid_argument);
+  ExperimentConfig bad;
+  bad.controller = {"test_gain", {0.1, 0.0, 5.0, 4.0}};
+  EXPECT_THROW(Experiment{bad}, std::invalid_argument);
 }
 
 TEST(RegistryLayers, TuningSearchesItsSpace) {

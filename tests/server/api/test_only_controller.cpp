@@ -47,7 +47,7 @@ std::optional<ParamError> validate(std::span<const double> v) { return check_u_r
 const ControllerRegistrar kRegistrar{{
     {"test_gain", "Test gain", "proportional control around the held voltage (test only)", kSchema, kSignals,
      kTuning, kPresets, &validate, 50},
-    &make_controller_of<TestGain>}};
+    &make_controller_of<TestGain>, "", ""}};  // built in: no plugin file
 
 }  // namespace
 }  // namespace pealab

@@ -61,6 +61,7 @@ class CliTest(unittest.TestCase):
 
     def test_throw_in_step_fails_the_run_with_the_reason(self):
         r = run_cli("--plugin", PLUGINS["throws"], "-", stdin=json.dumps(config("test_throws")))
+        self.assertEqual(r.returncode, 1, r.stderr)
         out = json.loads(r.stdout)
         self.assertEqual(out["status"], "failed", r.stdout)
         self.assertIn("threw in step: step 101 throws on purpose", out["reason"])
@@ -69,9 +70,18 @@ class CliTest(unittest.TestCase):
 
     def test_throw_in_reset_fails_the_run_with_the_reason(self):
         r = run_cli("--plugin", PLUGINS["throw_reset"], "-", stdin=json.dumps(config("test_throw_reset")))
+        self.assertEqual(r.returncode, 1, r.stderr)
         out = json.loads(r.stdout)
         self.assertEqual(out["status"], "failed")
         self.assertIn("threw in reset: reset refuses on purpose", out["reason"])
+
+    def test_two_plugins_and_a_positional_config(self):
+        cfg = tempfile.NamedTemporaryFile("w", suffix=".json", delete=False)
+        json.dump(config("test_throw_reset"), cfg)
+        cfg.close()
+        r = run_cli("--plugin", PLUGINS["throws"], "--plugin", PLUGINS["throw_reset"], cfg.name)
+        os.unlink(cfg.name)
+        self.assertIn("reset refuses on purpose", json.loads(r.stdout)["reason"])
 
     def test_plugin_params_are_checked_like_built_ins(self):
         r = run_cli("--plugin", PLUGINS["throws"], "-", stdin=json.dumps(config("test_throws", gain=11)))

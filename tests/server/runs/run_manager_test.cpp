@@ -112,15 +112,15 @@ TEST(RunManager, StopAndLiveTuningBetweenChunks) {
 
   std::promise<runs::ParamResult> early;
   m.set_params(queued, {{"k", 1.0}}, [&](runs::ParamResult r) { early.set_value(r); });
-  EXPECT_EQ(early.get_future().get().status, 409u) << "a queued run cannot be tuned";
+  EXPECT_EQ(early.get_future().get().outcome, runs::ParamResult::Outcome::kNotRunning) << "a queued run cannot be tuned";
 
   std::promise<runs::ParamResult> p;
   m.set_params(id, {{"a", 32000.0}}, [&](runs::ParamResult r) { p.set_value(r); });
   auto f = p.get_future();
   ASSERT_EQ(f.wait_for(2s), std::future_status::ready);
   const auto r = f.get();
-  ASSERT_EQ(r.status, 200u) << r.body.dump();
-  EXPECT_EQ(r.body["applied"]["a"], 32000.0);
+  ASSERT_EQ(r.outcome, runs::ParamResult::Outcome::kApplied) << r.message;
+  EXPECT_EQ(r.applied["a"], 32000.0);
   EXPECT_EQ(m.find(id)->params()["a"], 32000.0);
 
   EXPECT_EQ(m.stop(id), runs::RunManager::StopOutcome::kStopping);
