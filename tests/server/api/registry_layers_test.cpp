@@ -167,7 +167,9 @@ TEST_F(Layers, ExperimentFieldsAreOneTable) {
   EXPECT_EQ(s["default_controller"], ControllerConfig{}.type);
   for (const auto& r : s["references"]) {
     if (!r["form"].get<bool>()) continue;
-    const auto cfg = json::parse_experiment({{"reference", {{"type", r["type"]}}}});
+    Json ref_in = {{"type", r["type"]}};
+    if (r["type"] == "multisine") ref_in["tones"] = s["suggested"]["tones"];  // an array: no default
+    const auto cfg = json::parse_experiment({{"reference", ref_in}});
     const Json ref = json::to_json(cfg)["reference"];
     for (const auto& f : r["fields"]) EXPECT_EQ(ref[f["name"].get<std::string>()], f["default"]) << r["type"] << "." << f["name"];
   }

@@ -42,7 +42,10 @@ constexpr std::array<PresetSpec, 1> kPresets{{{"soft", "a gentle gain", kSoft}}}
 ParamSchema TestGain::schema() const noexcept { return kSchema; }
 std::span<const std::string_view> TestGain::internal_names() const noexcept { return kNames; }
 
-std::optional<ParamError> validate(std::span<const double> v) { return check_u_range(v, TestGain::kLo, TestGain::kHi); }
+std::optional<ParamError> validate(std::span<const double> v) {
+  if (v[TestGain::kHi] > v[TestGain::kLo]) return std::nullopt;
+  return ParamError{"hi", "must be greater than lo"};
+}
 
 const ControllerRegistrar kRegistrar{{
     {"test_gain", "Test gain", "proportional control around the held voltage (test only)", kSchema, kSignals,
