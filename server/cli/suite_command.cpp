@@ -6,6 +6,7 @@
 
 #include "cli/commands.hpp"
 #include "control/controller.hpp"
+#include "experiment/paper_scenarios.hpp"
 #include "experiment/paper_suite.hpp"
 #include "json/suite_json.hpp"
 #include "presets/presets.hpp"
@@ -40,12 +41,18 @@ std::string cell(const SuiteRow* r, double SuiteRow::*, double Metrics::*m, cons
   return s;
 }
 
+// Table 2's short column label of a paper scenario ("1 Hz", "Hybrid"), from core's scenario list.
+std::string scenario_label(std::string_view id) {
+  for (const auto& s : paper_scenarios())
+    if (s.id == id) return s.label;
+  return std::string(id);
+}
+
 void table(std::ostream& os, const SuiteReport& rep, Gains g, std::string_view variant) {
   const bool nominal = variant == kNominal;
   std::vector<std::string_view> cols;
   if (nominal) cols.push_back("open_loop");
   for (auto c : suite_controllers()) cols.push_back(c);
-  const char* labels[] = {"0.1 Hz", "1 Hz", "2 Hz", "10 Hz"};
   os << "| Errors | |";
   for (auto c : cols) {
     const ControllerInfo* info = find_controller(c);
@@ -56,7 +63,8 @@ void table(std::ostream& os, const SuiteReport& rep, Gains g, std::string_view v
   os << "\n";
   auto line = [&](const char* metric, std::size_t i, std::string_view scen, double Metrics::*m, const char* f,
                   double PaperNumbers::*pm) {
-    os << "| " << metric << " | " << (i < 4 ? labels[i] : "Hybrid") << " |";
+    (void)i;
+    os << "| " << metric << " | " << scenario_label(scen) << " |";
     for (auto c : cols) {
       const auto p = paper_table2(c, scen);
       os << ' ' << cell(find(rep, g, c, scen, variant), nullptr, m, f, p ? (*p).*pm : NAN, nominal) << " |";
