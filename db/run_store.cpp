@@ -48,11 +48,13 @@ void from_le_bytes(const std::byte* p, std::size_t n_values, std::vector<double>
 // Fixed SQL texts, so each is prepared once per connection.
 const std::string kRunColumns =
     "id, name, scenario, status, pace, controller, backend, config, dt, total_steps, steps_done, created_at, "
-    "started_at, finished_at, metrics, error, version, suite_id, finals, events_dropped, stage, timing";
+    "started_at, finished_at, metrics, error, version, suite_id, finals, events_dropped, stage, timing, plugin_file, "
+    "plugin_sha256";
 // The list view needs no config (it can be megabytes): NULL in its place.
 const std::string kListColumns =
     "id, name, scenario, status, pace, controller, backend, NULL, dt, total_steps, steps_done, created_at, "
-    "started_at, finished_at, metrics, error, version, suite_id, finals, events_dropped, stage, NULL";
+    "started_at, finished_at, metrics, error, version, suite_id, finals, events_dropped, stage, NULL, plugin_file, "
+    "plugin_sha256";
 
 bool file_system_read_only(const std::string& path) {
   struct statvfs vfs {};
@@ -85,6 +87,8 @@ RunRow read_run(const Statement& s) {
   r.events_dropped = s.int64(19);
   r.stage = s.opt_text(20);
   r.timing_json = s.opt_text(21);
+  r.plugin_file = s.opt_text(22);
+  r.plugin_sha256 = s.opt_text(23);
   return r;
 }
 
@@ -418,8 +422,9 @@ void RunStore::insert_event(Connection& c, std::int64_t run_id, std::optional<do
 std::int64_t RunStore::insert_run(Connection& c, const NewRun& r) {
   static const std::string sql =
       std::string("INSERT INTO runs (name, scenario, status, pace, controller, backend, config, dt, total_steps, "
-                  "created_at, version, suite_id, stage) VALUES (?1, ?2, 'queued', ?3, ?4, ?5, ?6, ?7, ?8, ") +
-      kNow + ", ?9, ?10, ?11)";
+                  "created_at, version, suite_id, stage, plugin_file, plugin_sha256) VALUES (?1, ?2, 'queued', ?3, ?4, "
+                  "?5, ?6, ?7, ?8, ") +
+      kNow + ", ?9, ?10, ?11, ?12, ?13)";
   c.prepare(sql)
       .bind(1, r.name)
       .bind(2, r.scenario)
@@ -432,6 +437,8 @@ std::int64_t RunStore::insert_run(Connection& c, const NewRun& r) {
       .bind(9, options_.version)
       .bind(10, r.suite_id)
       .bind(11, r.stage)
+      .bind(12, r.plugin_file)
+      .bind(13, r.plugin_sha256)
       .exec();
   const std::int64_t id = c.last_insert_rowid();
   insert_event(c, id, std::nullopt, "status", status_payload("queued", std::nullopt));

@@ -54,6 +54,8 @@ struct NewRun {
   std::int64_t total_steps = 0;
   std::optional<std::int64_t> suite_id;
   std::optional<std::string> stage;  ///< the admin-configured stage a hardware run drives
+  std::optional<std::string> plugin_file;    ///< controller plugin the run uses (nullopt: built in)
+  std::optional<std::string> plugin_sha256;  ///< hex SHA-256 of plugin_file
 };
 
 /// One stored run (a row of `runs`).
@@ -68,6 +70,7 @@ struct RunRow {
   std::int64_t total_steps = 0, steps_done = 0;
   std::optional<std::int64_t> suite_id;
   std::int64_t events_dropped = 0;  ///< events beyond the per-run cap, not stored
+  std::optional<std::string> plugin_file, plugin_sha256;  ///< controller plugin (nullopt: built in)
 };
 
 /// One stored event (a row of `events`).

@@ -24,6 +24,7 @@
 #include "db/run_store.hpp"
 #include "db/sqlite.hpp"
 #include "http/server.hpp"
+#include "plugins/plugin_loader.hpp"
 #include "runs/run_manager.hpp"
 #include "stages/stage_registry.hpp"
 
@@ -56,6 +57,7 @@ struct ServeOptions {
   int rt_priority = 0;
   int rt_cpu = -1;
   bool no_mlock = false;
+  std::string plugins_dir;  ///< controller plugins (*.so) named by the admin; trusted code
 };
 
 bool split_listen(const std::string& s, std::string& host, unsigned short& port) {
@@ -261,6 +263,15 @@ int serve(const ServeOptions& o) {
       return kExitBadInput;
     }
   }
+  if (!o.plugins_dir.empty()) {
+    try {
+      for (const auto& p : plugins::load_plugin_dir(o.plugins_dir))
+        for (const auto& t : p.types) log->info("plugin loaded file={} sha256={} controller={}", p.file, p.sha256, t);
+    } catch (const plugins::PluginError& e) {
+      std::cerr << "pealab serve: " << e.what() << "\n";
+      return kExitBadInput;
+    }
+  }
 
   try {
     if (const auto dir = std::filesystem::path(o.db).parent_path(); !dir.empty())
@@ -415,6 +426,9 @@ void add_serve_command(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::Range(-1, 4095));
   cmd->add_flag("--no-mlock", o->no_mlock, "do not lock memory (mlockall) during stage runs");
+  cmd->add_option("--plugins", o->plugins_dir,
+                  "directory of controller plugins (*.so, see README 'Write your own controller'); loaded at start, "
+                  "refused with a message naming the file; plugins run in this process as trusted code");
   cmd->add_option("--log-level", o->log_level, "trace, debug, info, warn, error or off")->capture_default_str();
   cmd->callback([o] {
     const int rc = serve(*o);

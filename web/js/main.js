@@ -1,6 +1,6 @@
 // The dashboard shell: hash routing between the views, the token dialog and the health badge.
-import { get, post, getToken, setToken, onApiError } from './api.js';
-import { toast } from './util.js';
+import { get, post, getToken, setToken, onApiError, schemas } from './api.js';
+import { toast, setVocabulary } from './util.js';
 
 const views = {
   new: () => import('./views/new.js'),
@@ -123,4 +123,5 @@ setInterval(pollStages, 1000);
 
 window.addEventListener('hashchange', route);
 if (!location.hash) history.replaceState(null, '', '#/runs');
-route();
+// Labels, orders and units come from the server: load them before the first view.
+schemas().then(setVocabulary).catch(() => {}).finally(route);
