@@ -123,8 +123,9 @@ bool valid_sort_key(const std::string& key) {
 }
 
 bool is_terminal_status(const std::string& s) {
-  return s == "completed" || s == "diverged" || s == "stopped" || s == "failed" || s == "interrupted" ||
-         s == "faulted";
+  for (std::size_t i = 2; i < kRunStatuses.size(); ++i)
+    if (kRunStatuses[i] == s) return true;
+  return false;
 }
 
 struct RunStore::Reader {

@@ -7,6 +7,7 @@
 //
 // The store knows nothing of JSON: configs, metrics and event payloads are JSON text handed in
 // by the server's edge, stored and handed back as they are.
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <stdexcept>
@@ -15,6 +16,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace pealab::db {
@@ -145,7 +147,11 @@ enum class RemoveResult { kRemoved, kNotFound, kActive };
 
 /// The sort keys `list_runs` accepts (without the '-' prefix).
 bool valid_sort_key(const std::string& key);
-/// True for the statuses a run ends in (completed diverged stopped failed interrupted faulted).
+/// Every status a run can have (the runs.status CHECK of db/schema.sql), queued and running first;
+/// the others are the statuses a run ends in. Served by GET /api/schema to every layer.
+inline constexpr std::array<std::string_view, 8> kRunStatuses{
+    "queued", "running", "completed", "diverged", "stopped", "failed", "interrupted", "faulted"};
+/// True for the statuses a run ends in (all of kRunStatuses but queued and running).
 bool is_terminal_status(const std::string& status);
 
 class RunStore {

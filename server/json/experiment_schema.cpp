@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "control/controller.hpp"
+#include "db/run_store.hpp"
 #include "experiment/experiment_config.hpp"
 #include "experiment/paper_scenarios.hpp"
 #include "experiment/paper_suite.hpp"
@@ -159,7 +160,8 @@ nlohmann::json schema_json() {
       {"default_experiment", to_json(parse_experiment(nlohmann::json::object()))},
       {"channels", to_json(fixed_channels())},
       {"chart_groups", groups},
-      {"statuses", {"queued", "running", "completed", "diverged", "stopped", "failed", "interrupted"}},
+      {"statuses", std::vector<std::string>(db::kRunStatuses.begin(), db::kRunStatuses.end())},
+      {"finished_statuses", std::vector<std::string>(db::kRunStatuses.begin() + 2, db::kRunStatuses.end())},
       {"metric_names",
        {{{"name", "e_rl"}, {"label", "e_RL"}, {"unit", "%"}, {"help", "relative tracking error, eq. (51)"}},
         {{"name", "e_rms"}, {"label", "e_rms"}, {"unit", "µm"}, {"help", "RMS tracking error"}},

@@ -89,10 +89,16 @@ export function setVocabulary(sch) {
   for (const c of (sch && sch.controllers) || []) { CONTROLLER_LABELS[c.type] = c.label || c.type; CONTROLLER_ORDER.push(c.type); }
   SCENARIO_ORDER.length = 0;
   for (const p of (sch && sch.presets) || []) { SCENARIO_LABELS[p.id] = p.label || p.title || p.id; SCENARIO_ORDER.push(p.id); }
+  STATUSES.length = 0;
+  FINISHED.clear();
+  for (const st of (sch && sch.experiment && sch.experiment.statuses) || []) STATUSES.push(st);
+  for (const st of (sch && sch.experiment && sch.experiment.finished_statuses) || []) FINISHED.add(st);
   setPaper(sch && sch.experiment);
 }
 
-export const FINISHED = new Set(['completed', 'diverged', 'stopped', 'failed', 'interrupted', 'faulted']);
+/** Every run status, and those a run ends in (GET /api/schema; filled by setVocabulary). */
+export const STATUSES = [];
+export const FINISHED = new Set();
 export const ACTIVE = new Set(['queued', 'running']);
 
 export function statusBadge(status) {

@@ -396,7 +396,7 @@ export async function mount(root, route) {
     progressBar.firstChild.style.width = `${pct}%`;
     progressBar.setAttribute('aria-valuenow', String(pct));
     progressBar.classList.toggle('done', p >= 1 && state.status === 'completed');
-    progressBar.classList.toggle('bad', ['diverged', 'failed', 'interrupted'].includes(state.status));
+    progressBar.classList.toggle('bad', ['diverged', 'failed', 'interrupted', 'faulted'].includes(state.status));
     const cfg = state.detail && state.detail.config;
     const tStr = Number.isFinite(state.tNow) && cfg ? `t = ${state.tNow.toFixed(2)} / ${Number(cfg.duration).toFixed(2)} s · ` : '';
     progressText.textContent = `${tStr}${pct.toFixed(1)} %`;

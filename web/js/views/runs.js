@@ -1,7 +1,7 @@
 // Runs: the stored runs, sorted and filtered by the server (GET /api/runs), with open, rerun,
 // CSV download, stop and delete, and a selection of 2-6 runs to compare.
 import { get, post, del, traceUrl, download } from '../api.js';
-import { h, clear, fmt, fmtDate, statusBadge, controllerLabel, scenarioLabel, toast, debounce, ACTIVE, CONTROLLER_ORDER, SCENARIO_ORDER } from '../util.js';
+import { h, clear, fmt, fmtDate, statusBadge, controllerLabel, scenarioLabel, toast, debounce, ACTIVE, CONTROLLER_ORDER, SCENARIO_ORDER, STATUSES } from '../util.js';
 
 const PAGE = 50;
 const COLUMNS = [
@@ -39,7 +39,7 @@ export async function mount(root) {
   root.append(h('div.panel.row', { style: { alignItems: 'flex-end', gap: '12px' } },
     h('label.field', { style: { width: '240px' } }, h('span.small', 'Name'), search),
     sel('controller', 'Controller', CONTROLLER_ORDER.map((c) => [c, controllerLabel(c)])),
-    sel('status', 'Status', ['queued', 'running', 'completed', 'diverged', 'stopped', 'failed', 'interrupted'].map((s) => [s, s])),
+    sel('status', 'Status', STATUSES.map((s) => [s, s])),
     sel('scenario', 'Scenario', SCENARIO_ORDER.map((s) => [s, s]))));
 
   const thead = h('thead');
