@@ -13,6 +13,8 @@ add_library(pealab_core STATIC
   experiment/metrics.cpp
   experiment/experiment.cpp
   experiment/paper_scenarios.cpp
+  experiment/run_diagnostics.cpp
+  experiment/config_warnings.cpp
   experiment/paper_suite.cpp
   experiment/tuning.cpp
 )

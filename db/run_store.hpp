@@ -136,6 +136,18 @@ struct SuiteRow {
 
 enum class RemoveResult { kRemoved, kNotFound, kActive };
 
+/// A named controller preset (a row of `presets`).
+struct PresetRow {
+  std::string name, controller, params_json, created_at;
+};
+
+/// A suite with its run counts, for listings.
+struct SuiteListRow {
+  std::int64_t id = 0;
+  std::string kind, gains, created_at;
+  std::int64_t runs = 0, active = 0;  ///< runs stored, and of them queued or running
+};
+
 /// The sort keys `list_runs` accepts (without the '-' prefix).
 bool valid_sort_key(const std::string& key);
 /// True for the statuses a run ends in (completed diverged stopped failed interrupted).
@@ -228,6 +240,20 @@ class RunStore {
   std::optional<SuiteRow> get_suite(std::int64_t id);
   /// Caches the evaluated result of a suite.
   void set_suite_result(std::int64_t id, const std::string& result_json);
+
+  // ---- workflow (run_store_workflow.cpp) ----
+  /// Every suite, newest first, with run counts.
+  std::vector<SuiteListRow> list_suites();
+  /// Deletes a suite and all its runs (traces, events) in one transaction; refused (kActive)
+  /// while any of its runs is queued or running.
+  RemoveResult remove_suite(std::int64_t id);
+  /// Stores or replaces a named preset.
+  void save_preset(const std::string& name, const std::string& controller, const std::string& params_json);
+  std::optional<PresetRow> get_preset(const std::string& name);
+  /// Every preset, by name.
+  std::vector<PresetRow> list_presets();
+  /// False when there was no such preset.
+  bool remove_preset(const std::string& name);
 
  private:
   class Lease;

@@ -68,3 +68,12 @@ CREATE TABLE events (
   created_at TEXT    NOT NULL
 );
 CREATE INDEX events_by_run ON events (run_id, id);
+
+-- Named controller presets saved by users (gain sets), offered in the form and as
+-- controller.preset in an experiment.
+CREATE TABLE presets (
+  name       TEXT PRIMARY KEY,                -- unique, 1-80 characters
+  controller TEXT NOT NULL,                   -- controller type the params belong to
+  params     TEXT NOT NULL,                   -- JSON object {"name": value}, validated at the edge
+  created_at TEXT NOT NULL
+);

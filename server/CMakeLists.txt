@@ -16,8 +16,10 @@ configure_file(presets/tuned_presets.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/tuned_pr
 add_library(pealab_server STATIC
   json/experiment_json.cpp
   json/trace_csv.cpp
+  json/diagnostics_json.cpp
   cli/run_command.cpp
   cli/serve_command.cpp
+  cli/web_root.cpp
   cli/suite_command.cpp
   cli/tune_command.cpp
   cli/bench_command.cpp
@@ -30,6 +32,8 @@ target_include_directories(pealab_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 include(lab_server.cmake)
 target_link_libraries(pealab_server PUBLIC pealab_core pealab_db nlohmann_json::nlohmann_json CLI11::CLI11 Threads::Threads)
 target_compile_definitions(pealab_server PUBLIC PEALAB_VERSION="${PROJECT_VERSION}")
+# The source tree's dashboard: the last fallback of `pealab serve` without --web-root.
+set_source_files_properties(cli/web_root.cpp PROPERTIES COMPILE_DEFINITIONS PEALAB_SOURCE_WEB_DIR="${PROJECT_SOURCE_DIR}/web")
 
 add_executable(pealab main.cpp)
 target_link_libraries(pealab PRIVATE pealab_server)

@@ -39,6 +39,8 @@ target_sources(pealab_server PRIVATE
   hil/comedi_stage_io.cpp
   cli/plantd_command.cpp
   cli/bench_realtime_command.cpp
+  api/submission.cpp
+  api/workflow_routes.cpp
   ${PEALAB_OPENAPI_CPP}
 )
 target_link_libraries(pealab_server PUBLIC Boost::headers spdlog::spdlog PkgConfig::MATIO PkgConfig::COMEDI)

@@ -185,6 +185,16 @@ Api::Api(db::RunStore& store, runs::RunManager& runs, ApiOptions options)
   r.add("GET", "/api/suites/{id}", sync([this](const Request&, const http::PathParams& p) {
           return get_suite(parse_id(p.at("id"), "suite"));
         }));
+  // The daily workflow (workflow_routes.cpp).
+  r.add("POST", "/api/validate", sync([this](const Request& q, const http::PathParams&) { return validate(q); }));
+  r.add("GET", "/api/gain-presets", sync([this](const Request&, const http::PathParams&) { return list_gain_presets(); }));
+  r.add("POST", "/api/gain-presets", sync([this](const Request& q, const http::PathParams&) { return save_gain_preset(q); }));
+  r.add("DELETE", "/api/gain-presets/{name}",
+        sync([this](const Request&, const http::PathParams& p) { return delete_gain_preset(p.at("name")); }));
+  r.add("GET", "/api/suites", sync([this](const Request&, const http::PathParams&) { return list_suites(); }));
+  r.add("DELETE", "/api/suites/{id}", sync([this](const Request&, const http::PathParams& p) {
+          return delete_suite(parse_id(p.at("id"), "suite"));
+        }));
 }
 
 // ---- security ---------------------------------------------------------------------------------
@@ -303,10 +313,12 @@ void Api::handle(const Request& req, http::Respond respond) const {
     }
     return answer(static_files_.serve(req.path));
   }
+  // POST /api/validate stores nothing: like a GET it needs no token (the Origin rule still holds).
+  const read_only_post = req.method == "POST" && req.path == "/api/validate";
   if (is_mutating(req.method)) {
     if (!origin_allowed(req))
       return answer(Response::error(403, "origin '" + req.origin + "' is not allowed (see --allow-origin)"));
-    if (!authorized(req, false)) {
+    if (!read_only_post && !authorized(req, false)) {
       auto r = Response::error(401, "this server needs a token: send Authorization: Bearer <token>");
       r.headers.emplace_back("WWW-Authenticate", "Bearer");
       return answer(std::move(r));

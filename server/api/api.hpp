@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "api/static_files.hpp"
+#include "api/submission.hpp"
 #include "api/trace_table.hpp"
 #include "db/run_store.hpp"
 #include "http/message.hpp"
@@ -139,6 +140,15 @@ class Api {
   http::Response compare(const http::Request& req) const;
   http::Response create_suite(const http::Request& req) const;
   http::Response get_suite(std::int64_t id) const;
+  // workflow_routes.cpp
+  http::Response validate(const http::Request& req) const;
+  http::Response list_gain_presets() const;
+  http::Response save_gain_preset(const http::Request& req) const;
+  http::Response delete_gain_preset(const std::string& name) const;
+  http::Response list_suites() const;
+  http::Response delete_suite(std::int64_t id) const;
+  /// Saved presets first, then the built-in ones ("paper", "tuned") of the controller.
+  PresetLookup preset_lookup() const;
 
   nlohmann::json detail(const db::RunRow& row, bool with_events) const;
   /// A finished run's trace or a running run's published samples, windowed.

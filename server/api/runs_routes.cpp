@@ -348,7 +348,9 @@ Response Api::create_run(const Request& req) const {
   Json body = json::parse_body(req.body);
   if (!body.is_object()) throw ApiError(400, "expected an experiment object, got " + std::string(body.type_name()));
   const runs::Pace pace = take_pace(body);
-  const ExperimentConfig cfg = json::parse_experiment(body, options_.limits);
+  // Preset resolved, scenario tag reconciled with the config, warnings collected (submission.cpp).
+  const Submission sub = prepare_submission(std::move(body), options_.limits, preset_lookup());
+  const ExperimentConfig& cfg = sub.config;
   if (pace == runs::Pace::kRealtime && cfg.settle + cfg.duration > options_.max_realtime_s) {
     std::string a, b;
     append_json_number(a, cfg.settle + cfg.duration);
@@ -359,13 +361,22 @@ Response Api::create_run(const Request& req) const {
   }
   std::int64_t id = 0;
   try {
-    id = runs_.submit(cfg, pace);
+    id = runs_.submit(sub.config, pace);
   } catch (const runs::QueueFull& e) {
     auto r = Response::error(503, e.what());
     r.headers.emplace_back("Retry-After", "5");
     return r;
   }
-  auto r = Response::json(201, {{"id", id}, {"status", "queued"}});
+  // Stored with the run (kind "warning", no run time): the run view shows them later too.
+  for (const auto& w : sub.warnings) {
+    try {
+      store_.append_event(id, std::nullopt, "warning", w.dump());
+    } catch (const std::exception&) {  // the run is queued; a lost note must not fail the answer
+    }
+  }
+  Json answer = {{"id", id}, {"status", "queued"}, {"scenario", sub.config.scenario}, {"warnings", sub.warnings}};
+  if (!sub.preset.empty()) answer["preset"] = sub.preset;
+  auto r = Response::json(201, answer);
   r.headers.emplace_back("Location", "/api/runs/" + std::to_string(id));
   return r;
 }
@@ -471,17 +482,27 @@ Response Api::trace(std::int64_t id, const Request& req) const {
   };
   TraceTable table = window(*row, names, from, to, admit);
   if (max_points) decimate(table, static_cast<std::size_t>(*max_points));
+  // Exports say what they are (run, config, units, metrics); ?meta=false for bare columns.
+  TraceMeta meta;
+  meta.id = id;
+  meta.name = row->name;
+  std::replace_if(meta.name.begin(), meta.name.end(), [](char c) { return c == '\n' || c == '\r'; }, ' ');
+  meta.config_json = row->config_json;
+  meta.metrics_json = row->metrics_json.value_or("null");
+  for (const auto& n : table.names) meta.units.push_back(channel_unit(n));
+  const std::string* meta_q = query_value(req, "meta");
+  const TraceMeta* with_meta = meta_q && (*meta_q == "false" || *meta_q == "0") ? nullptr : &meta;
   Response r;
   const std::string base = "run-" + std::to_string(id);
   if (format == "json") {
     r.body = trace_json(id, table);
   } else if (format == "csv") {
     r.content_type = "text/csv; charset=utf-8";
-    r.body = to_csv(table);
+    r.body = to_csv(table, with_meta);
     r.headers.emplace_back("Content-Disposition", "attachment; filename=\"" + base + ".csv\"");
   } else {
     std::string error;
-    auto bytes = to_mat(table, format == "mat73", error);
+    auto bytes = to_mat(table, format == "mat73", error, with_meta);
     if (!bytes) throw ApiError(500, "MAT export failed: " + error);
     r.content_type = "application/x-matlab-data";
     r.body = std::move(*bytes);

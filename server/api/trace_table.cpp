@@ -11,6 +11,8 @@
 #include <fstream>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "json/trace_csv.hpp"
 
 namespace pealab::api {
@@ -126,8 +128,22 @@ void append_columns_json(std::string& out, const TraceTable& table) {
   out.push_back('}');
 }
 
-std::string to_csv(const TraceTable& table) {
+std::string channel_unit(const std::string& name) {
+  if (name == "t") return "s";
+  if (name == "xd" || name == "x" || name == "x_true" || name == "e" || name == "d") return "um";
+  if (name == "u") return "V";
+  return "";  // a controller internal: its descriptor knows (the controller registry)
+}
+
+std::string to_csv(const TraceTable& table, const TraceMeta* meta) {
   std::ostringstream os;
+  if (meta) {
+    // One line each; JSON texts hold no newline (dump() without indent).
+    os << "# pealab run " << meta->id << "\n# name: " << meta->name << "\n# units:";
+    for (std::size_t i = 0; i < table.names.size(); ++i)
+      os << ' ' << table.names[i] << '=' << (i < meta->units.size() && !meta->units[i].empty() ? meta->units[i] : "-");
+    os << "\n# config: " << meta->config_json << "\n# metrics: " << meta->metrics_json << '\n';
+  }
   std::vector<std::span<const double>> cols;
   for (const auto& c : table.columns) cols.emplace_back(c);
   json::write_csv(os, table.names, cols);
@@ -144,7 +160,28 @@ std::string matlab_name(const std::string& s) {
 }
 }  // namespace
 
-std::optional<std::string> to_mat(const TraceTable& table, bool v73, std::string& error) {
+namespace {
+matvar_t* mat_text(const char* name, const std::string& text) {
+  std::size_t dims[2] = {1, text.size()};
+  return Mat_VarCreate(name, MAT_C_CHAR, MAT_T_UINT8, 2, dims, const_cast<char*>(text.data()), 0);
+}
+matvar_t* mat_number(const char* name, double v) {
+  std::size_t dims[2] = {1, 1};
+  return Mat_VarCreate(name, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims, &v, 0);  // copies v
+}
+// struct with one field per (name, value); values are created matvars (owned by the struct).
+matvar_t* mat_struct(const char* name, const std::vector<std::pair<std::string, matvar_t*>>& fields) {
+  std::vector<const char*> names;
+  for (const auto& f : fields) names.push_back(f.first.c_str());
+  std::size_t dims[2] = {1, 1};
+  matvar_t* s = Mat_VarCreateStruct(name, 2, dims, names.data(), static_cast<unsigned>(names.size()));
+  if (!s) return nullptr;
+  for (const auto& f : fields) Mat_VarSetStructFieldByName(s, f.first.c_str(), 0, f.second);
+  return s;
+}
+}  // namespace
+
+std::optional<std::string> to_mat(const TraceTable& table, bool v73, std::string& error, const TraceMeta* meta) {
   // matio writes files only: write a private temporary file, read it back, remove it.
   std::string path = (std::filesystem::temp_directory_path() / "pealab-mat-XXXXXX").string();
   const int fd = mkstemp(path.data());
@@ -170,6 +207,29 @@ std::optional<std::string> to_mat(const TraceTable& table, bool v73, std::string
                                   const_cast<double*>(table.columns[i].data()), MAT_F_DONT_COPY_DATA);
     ok = var && Mat_VarWrite(mat, var, MAT_COMPRESSION_NONE) == 0;
     if (var) Mat_VarFree(var);
+  }
+  if (ok && meta) {
+    std::vector<std::pair<std::string, matvar_t*>> units, metrics, top;
+    std::string channels;
+    for (std::size_t i = 0; i < table.names.size(); ++i) {
+      const std::string n = matlab_name(table.names[i]);
+      units.emplace_back(n, mat_text(n.c_str(), i < meta->units.size() ? meta->units[i] : ""));
+      channels += (i ? "," : "") + table.names[i];
+    }
+    const auto m = nlohmann::json::parse(meta->metrics_json, nullptr, false);
+    if (m.is_object())
+      for (const auto& [k, v] : m.items())
+        if (v.is_number() || v.is_null()) metrics.emplace_back(matlab_name(k), mat_number(matlab_name(k).c_str(), v.is_number() ? v.get<double>() : NAN));
+    top.emplace_back("run_id", mat_number("run_id", static_cast<double>(meta->id)));
+    top.emplace_back("name", mat_text("name", meta->name));
+    top.emplace_back("channels", mat_text("channels", channels));
+    top.emplace_back("units", mat_struct("units", units));
+    top.emplace_back("metrics", mat_struct("metrics", metrics));
+    top.emplace_back("config_json", mat_text("config_json", meta->config_json));
+    top.emplace_back("metrics_json", mat_text("metrics_json", meta->metrics_json));
+    matvar_t* st = mat_struct("pealab", top);
+    ok = st && Mat_VarWrite(mat, st, MAT_COMPRESSION_NONE) == 0;
+    if (st) Mat_VarFree(st);
   }
   Mat_Close(mat);
   if (!ok) {

@@ -2,6 +2,7 @@
 // A window of a run's trace as columns (t first), and what the API does with one: min/max
 // decimation, and the JSON, CSV and MATLAB encodings.
 #include <cstddef>
+#include <cstdint>
 #include <optional>
 #include <span>
 #include <string>
@@ -41,10 +42,24 @@ void append_json_number(std::string& out, double v);
 /// Appends a JSON string literal.
 void append_json_string(std::string& out, std::string_view s);
 
-/// Header row of names, then one row per sample.
-std::string to_csv(const TraceTable& table);
-/// A MATLAB v5 (or v7.3 when `v73`) .mat file with one double column vector per channel.
-/// Returns nullopt and sets `error` when matio fails.
-std::optional<std::string> to_mat(const TraceTable& table, bool v73, std::string& error);
+/// What an exported trace says about itself: the run, its config and metrics, the channels' units.
+struct TraceMeta {
+  std::int64_t id = 0;
+  std::string name;
+  std::string config_json = "{}", metrics_json = "null";
+  std::vector<std::string> units;  ///< one per table column ("" when unknown)
+};
+
+/// Unit of a recorded channel: s, um or V for the fixed channels, "" for a controller internal.
+std::string channel_unit(const std::string& name);
+
+/// With `meta`: "# key: value" comment lines (run id, name, units per channel, config JSON,
+/// metrics JSON) first; then a header row of names and one row per sample.
+std::string to_csv(const TraceTable& table, const TraceMeta* meta = nullptr);
+/// A MATLAB v5 (or v7.3 when `v73`) .mat file with one double column vector per channel, and
+/// with `meta` a struct `pealab` (run_id, name, channels, units.<channel>, config and metrics as
+/// JSON text, and metrics.<name> numbers). Returns nullopt and sets `error` when matio fails.
+std::optional<std::string> to_mat(const TraceTable& table, bool v73, std::string& error,
+                                  const TraceMeta* meta = nullptr);
 
 }  // namespace pealab::api

@@ -21,6 +21,7 @@
 
 #include "api/api.hpp"
 #include "cli/commands.hpp"
+#include "cli/web_root.hpp"
 #include "db/run_store.hpp"
 #include "db/sqlite.hpp"
 #include "http/server.hpp"
@@ -38,7 +39,7 @@ struct ServeOptions {
   std::string token_file;
   std::vector<std::string> allow_origins;
   std::vector<std::string> allow_hosts;
-  std::string web_root = "web";
+  std::string web_root;  // empty: find_web_root() (next to the binary, else the source web/)
   std::size_t max_body = 1 << 20;
   std::size_t max_queue = 256;
   std::size_t max_connections = 256;
@@ -282,6 +283,16 @@ int serve(const ServeOptions& o) {
     if (const auto c = o.listen.rfind(':'); c != std::string::npos) ao.allow_hosts.push_back(o.listen.substr(0, c));
     ao.allow_hosts.push_back(addr.to_string());
     ao.web_root = o.web_root;
+    if (ao.web_root.empty()) {
+      std::string tried;
+      ao.web_root = cli::find_web_root(&tried);
+      if (ao.web_root.empty()) {
+        log->warn("serve web-root not found (tried {}): the dashboard answers 404; pass --web-root DIR", tried);
+        ao.web_root = "web";
+      }
+    } else if (!cli::has_dashboard(ao.web_root)) {
+      log->warn("serve web-root={} holds no index.html: the dashboard answers 404", ao.web_root);
+    }
     ao.limits.max_values = o.max_values;
     ao.max_response_values = o.max_response_values;
     ao.limits.max_work = o.max_work;
@@ -301,7 +312,7 @@ int serve(const ServeOptions& o) {
     const std::string url = "http://" + (addr.is_v6() ? "[" + ep.address().to_string() + "]" : ep.address().to_string()) +
                             ":" + std::to_string(ep.port());
     log->info("serve listening={} db={} workers={} threads={} auth={} web={}", url, o.db, mo.workers, o.threads,
-              token.empty() ? "off" : "token", o.web_root);
+              token.empty() ? "off" : "token", ao.web_root);
     std::cout << "pealab serve: listening on " << url << std::endl;
 
     int sig = 0;
@@ -341,7 +352,10 @@ void add_serve_command(CLI::App& app) {
                   "extra name accepted in the Host header, e.g. lab.example.org (repeatable; any port). Always "
                   "accepted: 127.0.0.1, localhost, [::1], the --listen host and the hosts of --allow-origin; others get "
                   "421 (DNS rebinding)");
-  cmd->add_option("--web-root", o->web_root, "directory of the web UI's static files")->capture_default_str();
+  cmd->add_option("--web-root", o->web_root,
+                  "directory of the web UI's static files (default: found next to the binary, "
+                  "<exe>/../share/pealab/web, <exe>/web or <exe>/../web, else the source tree's web/; a warning "
+                  "at start when there is none)");
   cmd->add_option("--max-body", o->max_body, "largest request body in bytes (413 beyond)")->capture_default_str();
   cmd->add_option("--max-queue", o->max_queue, "queued runs before POST /api/runs answers 503")->capture_default_str();
   cmd->add_option("--max-connections", o->max_connections, "open connections before new ones get 503")->capture_default_str();

@@ -8,6 +8,8 @@
 #include <future>
 
 #include "control/controller.hpp"
+#include "experiment/run_diagnostics.hpp"
+#include "json/diagnostics_json.hpp"
 #include "json/experiment_json.hpp"
 
 namespace pealab::runs {
@@ -445,7 +447,11 @@ void RunManager::execute(const std::shared_ptr<LiveRun>& run_ptr) {
   db::RunResult result;
   result.status = to_string(st);
   result.error = error;
-  const Json metrics = json::to_json(m);
+  Json metrics = json::to_json(m);
+  // Rails, chattering, ADC ends over the same window: a saturated run is not a plain "completed".
+  metrics["diagnostics"] = json::to_json(diagnose_run(tr.channel(0), tr.channel(4), tr.channel(2),
+                                                      exp.config().backend.plant, exp.config().metrics.from,
+                                                      exp.config().metrics.to));
   result.metrics_json = metrics.dump();
   // No sample in the metrics window: the JSON holds nulls, the sort columns NULL (sorted last).
   const double none = std::numeric_limits<double>::quiet_NaN();

@@ -20,7 +20,7 @@ add_custom_command(
 add_custom_target(e2e_node_modules ALL DEPENDS ${E2E_DIR}/node_modules/.package-lock.json)
 
 # The dashboard's pure code (decimation, spectrum, form checks) without a browser.
-add_test(NAME web_unit COMMAND ${NODE_EXECUTABLE} --test ${E2E_DIR}/series.test.mjs ${E2E_DIR}/form.test.mjs)
+add_test(NAME web_unit COMMAND ${NODE_EXECUTABLE} --test ${E2E_DIR}/series.test.mjs ${E2E_DIR}/form.test.mjs ${E2E_DIR}/workflow-unit.test.mjs)
 set_tests_properties(web_unit PROPERTIES TIMEOUT 30)
 
 add_test(NAME e2e_dashboard
@@ -32,3 +32,13 @@ add_test(NAME e2e_dashboard
   WORKING_DIRECTORY ${E2E_DIR})
 # PROCESSORS 2: ctest -j 2 runs it alone, so the realtime run and the timings are not starved.
 set_tests_properties(e2e_dashboard PROPERTIES TIMEOUT 180 PROCESSORS 2)
+
+# Issue 10, the daily workflow: scenario tags, comparability, diagnostics, presets, JSON panel...
+add_test(NAME e2e_workflow
+  COMMAND ${CMAKE_COMMAND} -E env
+    PEALAB_BIN=$<TARGET_FILE:pealab>
+    PEALAB_WEB_ROOT=${PROJECT_SOURCE_DIR}/web
+    PEALAB_E2E_OUT=${CMAKE_BINARY_DIR}/e2e-screenshots
+    ${NODE_EXECUTABLE} --test --test-reporter=spec ${E2E_DIR}/workflow.test.mjs
+  WORKING_DIRECTORY ${E2E_DIR})
+set_tests_properties(e2e_workflow PROPERTIES TIMEOUT 240 PROCESSORS 2)

@@ -242,7 +242,7 @@ test('download a trace as CSV from the runs table', async () => {
   const file = path.join(OUT, `run-${id}.csv`);
   await dl.saveAs(file);
   const text = fs.readFileSync(file, 'utf8');
-  const lines = text.trim().split(/\r?\n/);
+  const lines = text.trim().split(/\r?\n/).filter((l) => !l.startsWith('#'));  // comment header: run, units, config
   const header = lines[0].split(',').map((s) => s.trim().replace(/"/g, ''));
   assert.ok(header.includes('t') && header.includes('x') && header.includes('xd'), `CSV header: ${lines[0]}`);
   assert.ok(lines.length > 50000, `the full 11 s at 5 kHz (${lines.length - 1} rows)`);

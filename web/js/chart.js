@@ -2,6 +2,7 @@
 // window; the owner re-fetches or re-decimates that window at full detail), event markers and
 // shaded gaps where frames were dropped.
 import uPlot from '../vendor/uPlot.esm.js';
+import { niceSplits, micrometreTicks, formatTicks } from './ticks.js';
 
 export { uPlot };
 
@@ -30,6 +31,16 @@ function logTickValues(u, splits) {
     return v >= 0.01 && v < 1e5 ? String(Number(v.toPrecision(3))) : `1e${Math.round(l)}`;
   });
 }
+
+// Linear axes: splits from ticks.js (at least three, whatever the chart height) and labels from
+// the step between them; micrometre axes switch to nm below 1 um.
+function linearSplits(u, axisIdx, min, max) {
+  const horizontal = axisIdx === 0;
+  const px = (horizontal ? u.bbox.width : u.bbox.height) / uPlot.pxRatio;
+  return niceSplits(min, max, px || 200, horizontal ? 70 : 30);
+}
+const linearValues = (u, splits) => formatTicks(splits);
+const micrometreValues = (u, splits) => micrometreTicks(splits);
 
 const AXIS = { stroke: '#3b4654', grid: { stroke: '#e3e7ec', width: 1 }, ticks: { stroke: '#c9d0d8', width: 1 }, font: '11px system-ui, sans-serif', labelFont: '600 11px system-ui, sans-serif' };
 
@@ -109,11 +120,12 @@ export function timeChart(el, opts) {
   const scales = { x: { time: false } };
   const axes = [
     { ...AXIS, label: xLabel, size: 36, labelSize: 14, values: opts.logX ? logTickValues : tickValues },
-    { ...AXIS, label: opts.y.label, size: 70, labelSize: 16, scale: opts.y.scale || 'y', values: opts.logY ? logTickValues : tickValues },
+    opts.logY ? { ...AXIS, label: opts.y.label, size: 70, labelSize: 16, scale: opts.y.scale || 'y', values: logTickValues }
+      : { ...AXIS, label: opts.y.label, size: 70, labelSize: 16, scale: opts.y.scale || 'y', splits: linearSplits, values: opts.y.label === 'µm' ? micrometreValues : linearValues },
   ];
   if (opts.y2) {
     scales[opts.y2.scale] = { auto: true };
-    axes.push({ ...AXIS, label: opts.y2.label, scale: opts.y2.scale, side: 1, size: 70, labelSize: 16, grid: { show: false }, values: tickValues });
+    axes.push({ ...AXIS, label: opts.y2.label, scale: opts.y2.scale, side: 1, size: 70, labelSize: 16, grid: { show: false }, splits: linearSplits, values: linearValues });
   } else if (opts.rightPad) {
     // An empty right axis so stacked charts share one plot width (cursor lines line up).
     axes.push({ scale: opts.y.scale || 'y', side: 1, size: 70, labelSize: 16, label: '', grid: { show: false }, ticks: { show: false }, values: (u, sp) => sp.map(() => '') });
@@ -179,8 +191,8 @@ export function xyChart(el, opts) {
     height,
     scales: { x: { time: false, auto: true }, y: { auto: true } },
     axes: [
-      { ...AXIS, label: opts.xLabel, size: 36, labelSize: 14, values: tickValues },
-      { ...AXIS, label: opts.yLabel, size: 56, labelSize: 16, values: tickValues },
+      { ...AXIS, label: opts.xLabel, size: 36, labelSize: 14, splits: linearSplits, values: opts.xLabel === 'xd (µm)' ? micrometreValues : linearValues },
+      { ...AXIS, label: opts.yLabel, size: 56, labelSize: 16, splits: linearSplits, values: opts.yLabel === 'x (µm)' ? micrometreValues : linearValues },
     ],
     legend: { live: false },
     cursor: { drag: { x: true, y: true, uni: 20, setScale: true }, points: { show: false } },

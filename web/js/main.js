@@ -36,11 +36,49 @@ async function route() {
     main.textContent = `No view called "${r.name}".`;
     return;
   }
-  const mod = await load();
-  if (gen !== generation) return;
-  main.dataset.view = r.name;
-  cleanup = (await mod.mount(main, r)) || null;
+  try {
+    const mod = await load();
+    if (gen !== generation) return;
+    main.dataset.view = r.name;
+    cleanup = (await mod.mount(main, r)) || null;
+  } catch (e) {
+    if (gen !== generation) return;
+    serverDown(e, gen);
+    return;
+  }
   if (gen !== generation && cleanup) { cleanup(); cleanup = null; }
+}
+
+// The server is down (or restarting): say so instead of a blank page, and come back by itself.
+function serverDown(err, gen) {
+  main.replaceChildren();
+  const box = document.createElement('section');
+  box.className = 'panel server-down';
+  box.id = 'server-down';
+  box.setAttribute('role', 'alert');
+  const h1 = document.createElement('h1');
+  h1.textContent = 'The pealab server does not answer';
+  const p = document.createElement('p');
+  p.textContent = `${location.host} did not answer (${err && err.message ? err.message : err}). It may be stopped or restarting; this page retries every 3 s and reloads the view when the server is back.`;
+  box.append(h1, p);
+  main.append(box);
+  main.dataset.ready = 'server-down';
+  const retry = async () => {
+    if (gen !== generation) return;
+    try {
+      const res = await fetch('/api/health', { cache: 'no-store' });
+      if (res.ok) { location.reload(); return; }  // a fresh page: a failed module import is not retried
+    } catch { /* still down */ }
+    setTimeout(retry, 3000);
+  };
+  setTimeout(retry, 3000);
+}
+
+function fmtBytes(n) {
+  if (!Number.isFinite(n)) return '';
+  if (n < 1024 * 1024) return `${Math.max(1, Math.round(n / 1024))} kB`;
+  if (n < 1024 ** 3) return `${(n / 1024 ** 2).toFixed(n < 10 * 1024 ** 2 ? 1 : 0)} MB`;
+  return `${(n / 1024 ** 3).toFixed(2)} GB`;
 }
 
 // Token dialog
@@ -80,7 +118,11 @@ async function pollHealth() {
     if (!version) version = (await get('/api/version')).version || '';
     const hs = await get('/api/health');
     health.className = 'health ok';
-    health.textContent = `v${version} · ${hs.running ?? 0} running · ${hs.queued ?? 0} queued`;
+    // Database size: the storage branch's disk figures when present, else db_bytes.
+    const dbBytes = hs.db_bytes ?? (hs.disk && hs.disk.db_bytes);
+    health.textContent = `v${version} · ${hs.running ?? 0} running · ${hs.queued ?? 0} queued${Number.isFinite(dbBytes) ? ` · db ${fmtBytes(dbBytes)}` : ''}`;
+    health.dataset.dbBytes = Number.isFinite(dbBytes) ? String(dbBytes) : '';
+    health.title = Number.isFinite(dbBytes) ? `server status; the database file holds ${dbBytes.toLocaleString('en-US')} bytes (Runs → Suite to delete a whole suite)` : 'server status';
   } catch {
     health.className = 'health down';
     health.textContent = 'server unreachable';

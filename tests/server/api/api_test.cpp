@@ -140,8 +140,13 @@ TEST_F(ApiTest, RunLifeCycleDetailAndTrace) {
   EXPECT_NEAR(t["columns"]["t"].back().get<double>(), 0.1, 1e-12);
   auto csv = call("GET", "/api/runs/" + std::to_string(id) + "/trace?format=csv&channels=u&to=-0.0498");
   EXPECT_EQ(csv.content_type, "text/csv; charset=utf-8");
-  EXPECT_EQ(csv.body.substr(0, 4), "t,u\n");
-  EXPECT_EQ(std::count(csv.body.begin(), csv.body.end(), '\n'), 3);
+  // Five comment lines (run, name, units, config, metrics), the header, two samples.
+  EXPECT_EQ(csv.body.rfind("# pealab run " + std::to_string(id) + "\n", 0), 0u);
+  EXPECT_NE(csv.body.find("\n# units: t=s u=V\n"), std::string::npos);
+  EXPECT_NE(csv.body.find("\nt,u\n"), std::string::npos);
+  EXPECT_EQ(std::count(csv.body.begin(), csv.body.end(), '\n'), 8);
+  EXPECT_EQ(call("GET", "/api/runs/" + std::to_string(id) + "/trace?format=csv&channels=u&to=-0.0498&meta=false").body.substr(0, 4),
+            "t,u\n");
   auto mat = call("GET", "/api/runs/" + std::to_string(id) + "/trace?format=mat&channels=x");
   EXPECT_EQ(mat.status, 200u);
   EXPECT_EQ(mat.body.substr(0, 6), "MATLAB");

@@ -72,10 +72,13 @@ class ApiTest(unittest.TestCase):
         self.assertTrue(headers["Content-Type"].startswith("text/csv"))
         self.assertIn("attachment", headers["Content-Disposition"])
         lines = body.decode().splitlines()
+        comments = [l for l in lines if l.startswith("#")]
+        lines = [l for l in lines if not l.startswith("#")]
+        self.assertEqual(comments[0], f"# pealab run {rid}")
         self.assertEqual(lines[0], ",".join(self.done["channels"]))
         self.assertEqual(len(lines), 30001)
         st, body, _ = self.s.request("GET", f"/api/runs/{rid}/trace?format=csv&channels=x&max_points=100", raw=True)
-        self.assertLessEqual(len(body.decode().splitlines()), 101)
+        self.assertLessEqual(len([l for l in body.decode().splitlines() if not l.startswith("#")]), 101)
         st, body, headers = self.s.request("GET", f"/api/runs/{rid}/trace?format=mat&channels=x,u", raw=True)
         self.assertEqual(st, 200)
         self.assertTrue(body.startswith(b"MATLAB 5.0 MAT-file"))

@@ -2,10 +2,12 @@
 // full detail with min/max decimation), the metrics in Table 2's layout, e_rms bars, hysteresis
 // loops x vs xd over the metrics window, the error spectrum, and the configs side by side.
 import { get, query } from '../api.js';
-import { h, clear, fmt, fixed, controllerLabel, scenarioLabel, statusBadge, flatten, RUN_COLORS, CONTROLLER_ORDER, SCENARIO_ORDER, toast } from '../util.js';
+import { h, clear, fmt, fixed, controllerLabel, scenarioLabel, statusBadge, flatten, RUN_COLORS, CONTROLLER_ORDER, SCENARIO_ORDER, toast, debounce } from '../util.js';
 import { timeChart, xyChart, uPlot } from '../chart.js';
 import { amplitudeSpectrum, logPeakBins } from '../series.js';
 import { METRIC_LABELS, METRIC_UNITS, paperValue } from '../paper.js';
+import { differences, unfinished, rankable } from '../comparable.js';
+import { diagnosticBadges } from '../diagnostics.js';
 
 const TABLE2_METRICS = ['e_rl', 'e_rms', 'e_max'];
 const OTHER_METRICS = ['u_rms', 'du_max', 'stroke', 'samples'];
@@ -40,8 +42,10 @@ export async function mount(root, route) {
   clear(legend);
   for (const r of runs) {
     legend.append(h('span', h('span.swatch', { style: { background: color.get(String(r.id)), height: '4px' } }),
-      h('a', { href: `#/live/${r.id}` }, label(r)), ' ', h('span.muted.small', r.name), ' ', statusBadge(r.status)));
+      h('a', { href: `#/live/${r.id}` }, label(r)), ' ', h('span.muted.small', r.name), ' ', statusBadge(r.status), ...diagnosticBadges(r)));
   }
+  const comparability = comparabilityPanel(runs, color);
+  if (comparability) root.append(comparability);
 
   // ---- traces -------------------------------------------------------------------------------
   const sameRef = runs.every((r) => JSON.stringify(r.config && r.config.reference) === JSON.stringify(runs[0].config && runs[0].config.reference)
@@ -225,7 +229,9 @@ function renderMetrics(box, runs, table, color) {
         const cells = cols.map((c) => cellRun(c, s));
         if (cells.every((r) => !r)) continue;
         const nums = cells.map((r) => (r ? val(r, m) : null)).filter((v) => typeof v === 'number' && Number.isFinite(v));
-        const best = LOWER_IS_BETTER.has(m) && nums.length > 1 && Math.min(...nums) !== Math.max(...nums) ? Math.min(...nums) : null;
+        // "Best" only among runs that can be ranked: same window, samples, plant, reference... (comparable.js)
+        const rowRuns = cells.filter(Boolean);
+        const best = LOWER_IS_BETTER.has(m) && nums.length > 1 && rankable(rowRuns) && Math.min(...nums) !== Math.max(...nums) ? Math.min(...nums) : null;
         tbody.append(h('tr', { class: first ? 'group-start' : undefined },
           h('th', { scope: 'row' }, first ? `${METRIC_LABELS[m]}${METRIC_UNITS[m] ? ` (${METRIC_UNITS[m]})` : ''}` : ''),
           h('th', { scope: 'row', style: { fontWeight: 400 } }, s ? scenarioLabel(s) : '—'),
@@ -243,7 +249,9 @@ function renderMetrics(box, runs, table, color) {
   };
   addGroup(TABLE2_METRICS, true);
   addGroup(OTHER_METRICS, false);
-  box.append(h('h2', 'Metrics ', h('span.muted.small', 'Table 2 layout · best in row highlighted · paper\'s value beneath where it has one')),
+  const ranked = rankable(runs) || scenarios.every((sc) => rankable(runs.filter((r) => (r.scenario || '') === sc)) || runs.filter((r) => (r.scenario || '') === sc).length < 2);
+  box.dataset.rankable = String(ranked);
+  box.append(h('h2', 'Metrics ', h('span.muted.small', `Table 2 layout · ${ranked ? 'best in row highlighted' : 'no "best" highlighted: the runs differ in more than the controller (see above)'} · paper's value beneath where it has one`)),
     h('div.table-wrap', h('table.metrics#metrics-table', h('thead', h('tr', h('th', 'Errors'), h('th', ''),
       cols.map((c) => h('th.num', { scope: 'col' }, c.runs.length === 1 ? h('span.swatch', { style: { background: color.get(String(c.runs[0].id)) } }) : null, c.title)))), tbody)));
 }
@@ -314,6 +322,23 @@ function renderConfigs(box, runs, color) {
   box.append(h('h2', 'Configs ', count, h('span', { style: { flex: 1 } }), h('label.small.row', { for: 'diff-only', style: { fontWeight: 500 } }, toggle, 'differences only')), wrap);
 }
 
+/** What differs between the compared runs besides the controller (null when nothing does). */
+function comparabilityPanel(runs, color) {
+  const diffs = differences(runs);
+  const bad = unfinished(runs);
+  if (!diffs.length && !bad.length) return null;
+  const box = h('section.panel.compare-warn', { id: 'compare-warnings', role: 'status' },
+    h('h2', '⚠ Not like for like ', h('span.muted.small', 'these runs differ in more than the controller; read their metrics side by side with care')));
+  if (bad.length) {
+    box.append(h('p.small', bad.map((r) => `#${r.id} ended ${r.status}${r.metrics && r.metrics.samples !== undefined ? ` with ${r.metrics.samples} samples in its metrics window` : ''}`).join('; '), '.'));
+  }
+  if (diffs.length) {
+    box.append(h('div.table-wrap', h('table#comparability-table', h('thead', h('tr', h('th', 'differs'), runs.map((r) => h('th', h('span.swatch', { style: { background: color.get(String(r.id)) } }), `#${r.id}`)))),
+      h('tbody', diffs.map((d) => h('tr', { dataset: { aspect: d.key } }, h('th', { scope: 'row' }, d.label), d.values.map((v) => h('td.mono.small', v.text))))))));
+  }
+  return box;
+}
+
 function idx(order, v) {
   const i = order.indexOf(v);
   return i < 0 ? 99 : i;
@@ -323,20 +348,44 @@ async function picker(root, ids) {
   root.append(h('div.view-head', h('h1', 'Compare'), h('span.spacer'), h('a.btn', { href: '#/runs' }, 'Open runs table')));
   const box = h('section.panel', h('p.muted', ids.length > 6 ? 'At most 6 runs can be compared at once.' : 'Select 2 to 6 finished runs.'));
   root.append(box);
-  try {
-    const res = await get('/api/runs?status=completed&limit=30');
-    const chosen = new Set(ids.map(Number).filter(Boolean));
-    const go = h('button.btn.btn-primary', { type: 'button', disabled: true, on: { click: () => { location.hash = `#/compare?ids=${[...chosen].join(',')}`; } } }, 'Compare');
-    const upd = () => { go.disabled = chosen.size < 2 || chosen.size > 6; go.textContent = `Compare ${chosen.size || ''}`.trim(); };
-    box.append(h('div.table-wrap', h('table', h('thead', h('tr', h('th', ''), h('th.num', '#'), h('th', 'Name'), h('th', 'Controller'), h('th', 'Scenario'), h('th.num', 'e_rms (µm)'))),
-      h('tbody', res.runs.map((r) => h('tr',
-        h('td', h('input', { type: 'checkbox', 'aria-label': `Select run ${r.id}`, checked: chosen.has(r.id), on: { change: (ev) => { if (ev.target.checked) chosen.add(r.id); else chosen.delete(r.id); upd(); } } })),
-        h('td.num', r.id), h('td', r.name), h('td', controllerLabel(r.controller)), h('td', scenarioLabel(r.scenario)), h('td.num', fmt(r.metrics && r.metrics.e_rms, 4))))))),
-    h('div.row-end', go));
-    upd();
-    if (!res.runs.length) box.append(h('p.muted', 'No completed runs yet.'));
-  } catch (e) {
-    box.append(h('p', `Cannot list runs: ${e.message}`));
+  // Every stored run is reachable: search by name, page through all of them (the server pages).
+  const PAGE = 30;
+  const st = { q: '', status: 'completed', offset: 0 };
+  const chosen = new Set(ids.map(Number).filter(Boolean));
+  const go = h('button.btn.btn-primary', { type: 'button', disabled: true, on: { click: () => { location.hash = `#/compare?ids=${[...chosen].join(',')}`; } } }, 'Compare');
+  const upd = () => { go.disabled = chosen.size < 2 || chosen.size > 6; go.textContent = `Compare ${chosen.size || ''}`.trim(); };
+  const tbody = h('tbody');
+  const pager = h('div.pager');
+  const search = h('input', { type: 'search', id: 'picker-search', placeholder: 'name contains…', 'aria-label': 'Filter runs by name', on: { input: debounce(() => { st.q = search.value; st.offset = 0; load(); }, 250) } });
+  const statusSel = h('select', { 'aria-label': 'Status', on: { change: () => { st.status = statusSel.value; st.offset = 0; load(); } } },
+    [['completed', 'completed'], ['', 'any finished or not']].map(([v, l]) => h('option', { value: v }, l)));
+  box.append(h('div.row', { style: { gap: '12px', marginBottom: '8px' } }, search, statusSel),
+    h('div.table-wrap', h('table#picker-table', h('thead', h('tr', h('th', ''), h('th.num', '#'), h('th', 'Name'), h('th', 'Controller'), h('th', 'Scenario'), h('th.num', 'e_rms (µm)'))), tbody)),
+    pager, h('div.row-end', go));
+  async function load() {
+    try {
+      const res = await get(`/api/runs${query({ status: st.status, q: st.q, limit: PAGE, offset: st.offset })}`);
+      clear(tbody);
+      for (const r of res.runs) {
+        tbody.append(h('tr', { dataset: { id: String(r.id) } },
+          h('td', h('input', { type: 'checkbox', 'aria-label': `Select run ${r.id}`, checked: chosen.has(r.id), on: { change: (ev) => { if (ev.target.checked) chosen.add(r.id); else chosen.delete(r.id); upd(); } } })),
+          h('td.num', r.id), h('td', r.name), h('td', controllerLabel(r.controller)), h('td', scenarioLabel(r.scenario)), h('td.num', fmt(r.metrics && r.metrics.e_rms, 4))));
+      }
+      if (!res.runs.length) tbody.append(h('tr', h('td.empty', { colspan: '6' }, st.q ? 'No run matches.' : 'No completed runs yet.')));
+      clear(pager);
+      const total = res.total ?? res.runs.length;
+      const to = Math.min(total, st.offset + PAGE);
+      pager.append(
+        h('button.btn.btn-sm', { type: 'button', disabled: st.offset === 0, on: { click: () => { st.offset = Math.max(0, st.offset - PAGE); load(); } } }, '‹ Newer'),
+        h('span.small.muted', `${total ? st.offset + 1 : 0}–${to} of ${total}`),
+        h('button.btn.btn-sm', { type: 'button', dataset: { page: 'older' }, disabled: to >= total, on: { click: () => { st.offset += PAGE; load(); } } }, 'Older ›'));
+      root.dataset.ready = 'compare-picker';
+    } catch (e) {
+      clear(tbody);
+      tbody.append(h('tr', h('td.empty', { colspan: '6' }, `Cannot list runs: ${e.message}`)));
+    }
   }
+  upd();
+  await load();
   return null;
 }

@@ -2,11 +2,13 @@
 // parts, the adaptive internals, progress, live tuning with markers. All samples are kept in a
 // column store; each animation frame re-decimates (min/max, so no spike is lost) only the window
 // in view to about two points per pixel column. The time axis is the samples' own t.
-import { get, post, patch, schemas, streamUrl, traceUrl, download, ApiError } from '../api.js';
+import { get, post, patch, schemas, streamUrl, traceUrl, download, query, ApiError } from '../api.js';
 import { h, clear, fmt, fmtDate, statusBadge, controllerLabel, scenarioLabel, toast, FINISHED, ACTIVE } from '../util.js';
 import { timeChart } from '../chart.js';
 import { ColumnStore, decimate } from '../series.js';
 import { METRIC_LABELS, METRIC_UNITS } from '../paper.js';
+import { diagnosticBadges, statusWithDiagnostics, warningList } from '../diagnostics.js';
+import { roundToResolution, coalescer, finalParams } from '../tuning.js';
 
 const COLORS = { xd: '#3b4654', x: '#0072B2', e: '#D55E00', u: '#009E73', u_nn: '#CC79A7', u_smc: '#E69F00', k_s_hat: '#0072B2', c_hat: '#7f3c8d', x_true: '#56B4E9', d: '#8a2be2', sigma: '#D55E00' };
 const EXTRA_COLORS = ['#0072B2', '#D55E00', '#009E73', '#CC79A7', '#E69F00', '#56B4E9', '#7f3c8d', '#3b4654', '#b8860b', '#2f4f4f'];
@@ -50,12 +52,14 @@ export async function mount(root, route) {
   const eventsPanel = h('section.panel', h('h2', 'Events'), h('div.events', { id: 'events' }, h('p.muted.small', 'No events yet.')));
   const infoPanel = h('section.panel', { id: 'run-info' });
   const statusLine = h('div.small.muted', { 'aria-live': 'polite' });
+  const notesBox = h('div', { id: 'run-notes' });  // submission warnings stored with the run
   side.append(tunePanel, metricsPanel, eventsPanel, infoPanel);
 
   root.append(
     h('div.view-head', title, badges, h('span.spacer'), actions),
     h('div.row', { style: { marginBottom: '8px' } }, progressBar, progressText),
     statusLine,
+    notesBox,
     toolbar,
     h('div.split', h('div', { style: { minWidth: 0 } }, chartsBox), side),
   );
@@ -69,15 +73,32 @@ export async function mount(root, route) {
 
   // ---- data ---------------------------------------------------------------------------------
   let ws = null;
+  let reconnectTimer = 0;
   let raf = 0;
   let disposed = false;
   const pending = new Map(); // param -> value waiting for an ack
+  const sendLater = coalescer((name, { p, v, row }) => { if (v !== state.params[name] && pending.get(name) !== v) send(p, v, row); }, 350);
 
+  let detailError = null;
   const [detail, sch] = await Promise.all([
-    get(`/api/runs/${encodeURIComponent(id)}`).catch((e) => { statusLine.textContent = `Run ${id}: ${e.message}`; return null; }),
+    get(`/api/runs/${encodeURIComponent(id)}`).catch((e) => { detailError = e; statusLine.textContent = `Run ${id}: ${e.message}`; return null; }),
     schemas().catch(() => null),
   ]);
   if (disposed) return null;
+  if (!detail && detailError && detailError.status === 404) {
+    // Not a WebSocket close code: the run does not exist.
+    title.textContent = `No run ${id}`;
+    statusLine.textContent = `There is no run ${id} on this server (it may have been deleted).`;
+    statusLine.append(' ', h('a', { href: '#/runs' }, 'All runs'));
+    root.dataset.ready = 'live-missing';
+    return null;
+  }
+  if (!detail && detailError && detailError.status === 0) {
+    // The server is down: retry until it answers, then start over.
+    statusLine.textContent = `The server does not answer; retrying every 3 s…`;
+    const retry = setInterval(() => { get('/api/health').then(() => { clearInterval(retry); if (!disposed) location.reload(); }).catch(() => {}); }, 3000);
+    return () => { disposed = true; clearInterval(retry); document.removeEventListener('keydown', onKey); };
+  }
   if (detail) {
     state.detail = detail;
     state.run = detail;
@@ -86,9 +107,50 @@ export async function mount(root, route) {
     renderInfo();
   }
   if (sch && detail) state.schema = (sch.controllers || []).find((c) => c.type === detail.controller) || null;
-  if (detail && FINISHED.has(detail.status)) { state.windowS = Infinity; windowSel.value = 'Infinity'; }
-  connect();
+  if (detail && FINISHED.has(detail.status)) {
+    // A finished run opens as stored, at once: one trace request, no stream, no Stop.
+    state.windowS = Infinity;
+    windowSel.value = 'Infinity';
+    await loadStored(detail);
+    if (disposed) return null;
+  } else {
+    connect();
+  }
   raf = requestAnimationFrame(loop);
+
+  async function loadStored(d) {
+    state.stored = true;
+    state.status = d.status;
+    state.channels = (d.channels || []).filter((c) => c !== 't');
+    state.dt = d.dt;
+    state.totalSteps = d.total_steps || 0;
+    state.params = { ...finalParams(d).params };
+    state.final = { status: d.status, metrics: d.metrics, error: d.error };
+    renderHeader();
+    renderTune();
+    if (d.metrics || d.error) renderMetrics(d.metrics, d.error);
+    root.dataset.final = d.status;
+    const rows = d.samples || 0;
+    // Full resolution while it stays small; beyond, min/max decimation keeps every extreme.
+    const full = rows * (state.channels.length + 1) <= 1.5e6;
+    statusLine.textContent = 'Loading the stored trace…';
+    try {
+      const tr = await get(traceUrl(id, full ? {} : { max_points: 20000 }));
+      if (disposed) return;
+      state.store = new ColumnStore(state.channels, Math.max(1024, (tr.n || 0) + 64));
+      state.store.push(tr.columns || {});
+      state.samples = tr.n || 0;
+      buildCharts();
+      setProgress(d.total_steps ? Math.min(1, (d.samples || 0) / d.total_steps) : 1);
+      statusLine.textContent = tr.decimated ? `Stored trace, min/max decimated to ${tr.n.toLocaleString('en-US')} rows of ${rows.toLocaleString('en-US')} (CSV and .mat hold every sample).` : '';
+      chartsBox.dataset.stored = tr.decimated ? 'decimated' : 'full';
+    } catch (e) {
+      if (disposed) return;
+      statusLine.textContent = e.status === 409 ? `No stored trace: ${e.message}` : `Cannot load the stored trace: ${e.message}`;
+    }
+    state.force = true;
+    root.dataset.ready = 'live-stored';
+  }
 
   function connect() {
     state.closed = false;
@@ -107,8 +169,14 @@ export async function mount(root, route) {
       state.closed = true;
       if (disposed) return;
       if (!state.final) {
-        statusLine.textContent = `Stream closed${ev.code ? ` (code ${ev.code}${ev.reason ? `: ${ev.reason}` : ''})` : ''}.`;
-        statusLine.append(' ', h('button.btn.btn-sm', { type: 'button', on: { click: () => { statusLine.textContent = 'Reconnecting…'; reloadView(); } } }, 'Reconnect'));
+        statusLine.textContent = `Stream closed${ev.code ? ` (code ${ev.code}${ev.reason ? `: ${ev.reason}` : ''})` : ''}; reconnecting when the server answers…`;
+        statusLine.append(' ', h('button.btn.btn-sm', { type: 'button', on: { click: () => { statusLine.textContent = 'Reconnecting…'; reloadView(); } } }, 'Reconnect now'));
+        // After a server restart the run is stored (interrupted or finished): start over by itself.
+        const retry = () => {
+          if (disposed) return;
+          get(`/api/runs/${encodeURIComponent(id)}`).then(() => { if (!disposed) reloadView(); }).catch(() => { reconnectTimer = setTimeout(retry, 2000); });
+        };
+        reconnectTimer = setTimeout(retry, 1000);
       }
       renderTune();
     };
@@ -246,6 +314,7 @@ export async function mount(root, route) {
   }
 
   function renderEvents() {
+    renderNotes();
     const box = eventsPanel.querySelector('#events');
     clear(box);
     if (!state.events.length) { box.append(h('p.muted.small', 'No events yet.')); return; }
@@ -412,8 +481,10 @@ export async function mount(root, route) {
     if (!r) return;
     title.textContent = `Run #${r.id ?? id}${r.name ? ` · ${r.name}` : ''}`;
     clear(badges);
-    badges.append(...[statusBadge(state.status || r.status), h('span.tag', controllerLabel(r.controller)),
+    const shown = { ...r, status: state.status || r.status, metrics: (state.final && state.final.metrics) || r.metrics };
+    badges.append(...[statusWithDiagnostics(statusBadge(shown.status), shown), ...diagnosticBadges(shown, { withFigure: true }), h('span.tag', controllerLabel(r.controller)),
       r.scenario ? h('span.tag', scenarioLabel(r.scenario)) : null, r.pace ? h('span.tag', r.pace) : null].filter(Boolean));
+    renderNotes();
     root.dataset.status = state.status || r.status || '';
     clear(actions);
     const active = ACTIVE.has(state.status || r.status);
@@ -422,12 +493,34 @@ export async function mount(root, route) {
         try { await post(`/api/runs/${encodeURIComponent(id)}/stop`); toast('Stop requested'); } catch (e) { toast(e.message, 'error'); }
       } } }, 'Stop'));
     }
+    const fin = finalParams({ ...(state.detail || {}), events: state.events });
     actions.append(
-      h('a.btn', { href: `#/new?from=${encodeURIComponent(id)}` }, 'Edit & rerun'),
+      h('a.btn', { href: `#/new?from=${encodeURIComponent(id)}`, title: 'The config as the run started' }, 'Edit & rerun'),
+      fin.changed ? h('a.btn', { id: 'rerun-final', href: `#/new?from=${encodeURIComponent(id)}&gains=final`, title: 'The config with the gains as they were when the run ended (live-tuned)' }, 'Rerun with the final gains') : null,
+      state.detail ? h('button.btn', { type: 'button', id: 'save-preset', title: 'Save the gains this run ended with as a named preset', on: { click: () => savePreset(fin.params) } }, 'Save gains…') : null,
       h('button.btn', { type: 'button', disabled: active, on: { click: () => download(traceUrl(id, { format: 'csv' }), `pealab-run-${id}.csv`).catch((e) => toast(e.message, 'error')) } }, 'CSV'),
       h('button.btn', { type: 'button', disabled: active, on: { click: () => download(traceUrl(id, { format: 'mat' }), `pealab-run-${id}.mat`).catch((e) => toast(e.message, 'error')) } }, '.mat'),
     );
     if (r.error) statusLine.textContent = r.error;
+  }
+
+  async function savePreset(params) {
+    const r = state.run || {};
+    const name = prompt(`Name for these ${controllerLabel(r.controller)} gains (letters, digits, space, _ . + -):`, `${r.controller || 'gains'} from run ${id}`.replace(/[^\w .+-]/g, ' '));
+    if (!name) return;
+    try {
+      await post('/api/gain-presets', { name: name.trim(), controller: r.controller, params });
+      toast(`Preset "${name.trim()}" saved; it is offered in New experiment`, 'ok');
+    } catch (e) { toast(`Cannot save the preset: ${e.message}`, 'error'); }
+  }
+
+  // Warnings stored at submission (kind "warning", no run time): a dropped scenario tag, a
+  // reference above Nyquist or beyond the stroke.
+  function renderNotes() {
+    clear(notesBox);
+    const notes = state.events.filter((e) => e.kind === 'warning' && !Number.isFinite(e.t) && e.payload && e.payload.code).map((e) => e.payload);
+    const list = warningList(notes, { id: 'run-warnings' });
+    if (list) notesBox.append(list);
   }
 
   function renderInfo() {
@@ -472,7 +565,7 @@ export async function mount(root, route) {
   // ---- tuning -------------------------------------------------------------------------------
   function tunable() {
     const r = state.run;
-    return r && r.pace === 'realtime' && ACTIVE.has(state.status || r.status) && !state.final && !state.closed;
+    return r && r.pace === 'realtime' && !state.stored && ACTIVE.has(state.status || r.status) && !state.final && !state.closed;
   }
 
   function renderTune() {
@@ -500,8 +593,16 @@ export async function mount(root, route) {
       const map = sliderMap(p, cur);
       slider.value = String(map.toPos(cur));
       row._map = map;
-      slider.addEventListener('input', () => { input.value = fmt(row._map.toVal(Number(slider.value)), 5); });
-      slider.addEventListener('change', () => send(p, row._map.toVal(Number(slider.value)), row));
+      // Rounded to what one slider position resolves (not kp 2.5520305406050316), and a burst of
+      // changes (drag, held arrow key) sent once, 350 ms after the last.
+      const sliderValue = () => {
+        const pos = Number(slider.value);
+        const v = row._map.toVal(pos);
+        const step = Math.abs(row._map.toVal(Math.min(1000, pos + 1)) - row._map.toVal(Math.max(0, pos - 1))) / 2;
+        return Math.min(p.max, Math.max(p.min, roundToResolution(v, step)));
+      };
+      slider.addEventListener('input', () => { const v = sliderValue(); input.value = String(v); sendLater(p.name, { p, v, row }); });
+      slider.addEventListener('change', () => { const v = sliderValue(); input.value = String(v); sendLater(p.name, { p, v, row }); });
       input.addEventListener('keydown', (ev) => { if (ev.key === 'Enter') { ev.preventDefault(); sendText(p, input, row); } });
       input.addEventListener('change', () => sendText(p, input, row));
       tunePanel.append(row);
@@ -559,6 +660,8 @@ export async function mount(root, route) {
 
   return () => {
     disposed = true;
+    clearTimeout(reconnectTimer);
+    sendLater.cancel();
     cancelAnimationFrame(raf);
     document.removeEventListener('keydown', onKey);
     if (ws) { ws.onclose = null; ws.onmessage = null; ws.onerror = null; try { ws.close(); } catch { /* closed */ } }

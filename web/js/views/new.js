@@ -3,6 +3,8 @@
 // against its range before sending; the server's {"error", "field"} lands next to that field.
 import { get, post, schemas, ApiError } from '../api.js';
 import { h, clear, toast, controllerLabel, CONTROLLER_ORDER } from '../util.js';
+import { jsonPanel, liveValidator, savedPresets, isTuneOutput } from './new-workflow.js';
+import { finalParams } from '../tuning.js';
 
 // Ranges mirror server/json/experiment_json.cpp; the server stays the authority (it also bounds
 // samples x channels per run, which only it knows).
@@ -102,6 +104,8 @@ export async function mount(root, route) {
       exp = clone(run.config);
       exp.backend.plant = plantOverrides(exp.backend.plant, plant.defaults);
       pace = run.pace || 'fast';
+      // "Rerun with the final gains": the gains as live tuning left them, not as the run started.
+      if (route.query.get('gains') === 'final') exp.controller.params = finalParams(run).params;
     } catch (e) { toast(`Run ${fromRun}: ${e.message}`, 'error'); }
   } else if (route.query.get('preset')) {
     const p = presets.find((x) => x.id === route.query.get('preset'));
@@ -113,10 +117,17 @@ export async function mount(root, route) {
 
   clear(root);
   const banner = h('div.form-banner', { role: 'alert' });
-  const form = h('form', { novalidate: true, 'aria-label': 'Experiment', on: { submit: (ev) => { ev.preventDefault(); submit(); } } });
+  // Enter in a text field must not start a run (only the Start buttons do).
+  const form = h('form', { novalidate: true, 'aria-label': 'Experiment', on: {
+    submit: (ev) => { ev.preventDefault(); if (ev.submitter && ev.submitter.type === 'submit') submit(); },
+    keydown: (ev) => { if (ev.key === 'Enter' && ev.target.matches('input, select')) ev.preventDefault(); },
+  } });
   const presetBox = h('div.presets', { role: 'group', 'aria-label': 'Presets' });
   const body = h('div');
-  const jsonPre = h('pre.mono.small', { style: { whiteSpace: 'pre-wrap', margin: 0, maxHeight: '420px', overflow: 'auto' } });
+  const jsonEditor = jsonPanel({ apply: applyJson });
+  const warnBox = h('div', { id: 'form-warn-box' });
+  const scenarioNote = h('div.scenario-note', { id: 'scenario-note', role: 'status' });
+  const validate = liveValidator({ box: warnBox, scenarioNote });
   const startBtn = h('button.btn.btn-primary', { type: 'submit', id: 'start-run' }, 'Start run');
   const paceSeg = h('div.seg', { role: 'radiogroup', 'aria-label': 'Pace' },
     ['fast', 'realtime'].map((p) => h('label', h('input', { type: 'radio', name: 'pace', value: p, checked: p === pace, on: { change: () => { pace = p; } } }), p === 'fast' ? 'Fast' : 'Realtime')));
@@ -126,12 +137,13 @@ export async function mount(root, route) {
       h('span.muted.small', 'Fast runs as quickly as the core goes; realtime is paced to the wall clock so you can watch and tune it live.'),
       paceSeg, startBtn),
     banner,
+    warnBox,
     form,
   );
   form.append(
     h('section.panel', h('h2', 'Preset', h('span.muted.small', 'the paper\'s scenarios, ready to run — or edit any field below')), presetBox),
     body,
-    h('section.panel', h('details', h('summary', 'Experiment JSON ', h('span.muted.small', '(what is sent to POST /api/runs)')), jsonPre)),
+    h('section.panel', h('details', { id: 'json-panel' }, h('summary', 'Experiment JSON ', h('span.muted.small', '(what is sent to POST /api/runs — editable: paste or load a file)')), jsonEditor.el)),
     h('div.row-end', startBtn.cloneNode(true)),
   );
   form.querySelector('.row-end button').removeAttribute('id');
@@ -144,7 +156,8 @@ export async function mount(root, route) {
       const ctl = e.controller ? controllerLabel(e.controller.type) : '';
       presetBox.append(h('button.preset', {
         type: 'button', 'aria-pressed': String(p.id === presetId), dataset: { preset: p.id },
-        on: { click: () => { presetId = p.id; exp = fromPreset(p.experiment); renderAll(); } },
+        // A scenario card sets the scenario; the chosen controller and its gains stay.
+        on: { click: () => { const keep = clone(readForm().controller); presetId = p.id; exp = fromPreset(p.experiment); exp.controller = keep; renderAll(); } },
       }, h('b', p.title || p.id), h('span', [ctl, e.duration ? `${e.duration} s` : ''].filter(Boolean).join(' · '))));
     }
     if (!presets.length) presetBox.append(h('p.muted', 'The server lists no presets.'));
@@ -231,7 +244,7 @@ export async function mount(root, route) {
     return h('section.panel', { on: { input: follow } }, h('h2', 'Run'),
       h('div.form-grid',
         textField('name', 'Name', exp.name, 'Shown in the runs table.'),
-        textField('scenario', 'Scenario tag', exp.scenario, 'e.g. sine_1hz; groups runs in Table 2.'),
+        withNote(textField('scenario', 'Scenario tag', exp.scenario, 'e.g. sine_1hz; groups runs in Table 2. A paper tag is kept only while the config still is that scenario.'), scenarioNote),
         GENERAL.map((s) => numberField(s, exp[s.path]))));
   }
 
@@ -317,13 +330,14 @@ export async function mount(root, route) {
           name === 'defaults' ? 'Defaults' : name === 'paper' ? 'Paper gains (Table 1)' : name === 'tuned' ? 'Tuned gains' : name));
       }
     };
-    select.addEventListener('change', () => { draw({}); onChange(); });
+    const saved = savedPresets({ current: () => { const e = readForm(); return { type: e.controller.type, params: e.controller.params }; }, applyParams: setControllerParams });
+    select.addEventListener('change', () => { draw({}); onChange(); saved.redraw(); });
     draw(ctl.params || {});
     return h('section.panel', h('h2', 'Controller'),
       h('div.row', { style: { alignItems: 'flex-end', marginBottom: '6px' } },
         h('div.field', { dataset: { field: 'controller.type' }, style: { width: '220px' } }, h('label', { for: 'f-controller-type' }, 'Type'), select, h('div.error')),
         h('div', { style: { flex: 1 } }), presetBtns),
-      desc, grid);
+      desc, grid, saved.el);
   }
 
   function plantSection() {
@@ -388,7 +402,57 @@ export async function mount(root, route) {
 
   function onChange() {
     const e = readForm();
-    jsonPre.textContent = JSON.stringify({ ...e, pace }, null, 2);
+    jsonEditor.show({ ...e, pace });
+    validate({ ...e, pace });
+  }
+
+  // Sets the controller's parameter fields (saved presets); the fields stay the form's own.
+  function setControllerParams(params) {
+    for (const [name, v] of Object.entries(params || {})) {
+      const input = form.querySelector(`[data-path="controller.params.${cssEscape(name)}"]`);
+      if (!input) continue;
+      input.value = String(v);
+      input.dispatchEvent(new Event('input', { bubbles: true }));
+    }
+    onChange();
+  }
+
+  // The JSON panel's document: an experiment (its fields fill the form), or a pealab tune --out
+  // preset (its params fill the controller). Then the server's field errors, as for a submit.
+  async function applyJson(doc) {
+    clearErrors();
+    if (isTuneOutput(doc)) {
+      const type = doc.type || readForm().controller.type;
+      if (!controllers.some((c) => c.type === type)) return `Unknown controller "${type}" in the tune output.`;
+      readForm();
+      exp.controller = { type, params: { ...doc.params } };
+      renderAll();
+      toast(`Tuned gains of ${controllerLabel(type)} applied`, 'ok');
+    } else {
+      const { pace: p, ...e } = doc;
+      if (p === 'fast' || p === 'realtime') {
+        pace = p;
+        root.querySelectorAll('input[name="pace"]').forEach((r) => { r.checked = r.value === p; });
+      }
+      exp = fromPreset(e);
+      presetId = null;
+      renderAll();
+    }
+    let err;
+    try {
+      const res = await post('/api/validate', { ...readForm(), pace });
+      if (res.ok) return null;
+      err = { field: res.field || null, message: res.error || 'invalid' };
+    } catch (e) { err = e; }
+    {
+      const msg = err.field && err.message.startsWith(`${err.field}: `) ? err.message.slice(err.field.length + 2) : err.message;
+      if (err.field && setError(err.field, msg)) {
+        const el = form.querySelector(`[data-path="${cssEscape(err.field)}"]`);
+        if (el) { const d = el.closest('details'); if (d) d.open = true; }
+      }
+      banner.textContent = `The server refuses this experiment: ${err.field ? `${err.field}: ` : ''}${msg}`;
+      return `${err.field ? `${err.field}: ` : ''}${msg}`;
+    }
   }
 
   function validateAll() {
@@ -429,6 +493,7 @@ export async function mount(root, route) {
     try {
       const res = await post('/api/runs', body);
       toast(`Run #${res.id} ${res.status || 'queued'}`, 'ok');
+      for (const w of res.warnings || []) if (w.code !== 'scenario_derived') toast(w.message, 'error', 8000);
       location.hash = `#/live/${res.id}`;
     } catch (err) {
       // The server's sentence may repeat the path ("duration: ... "): next to the field, drop it.
@@ -448,6 +513,11 @@ export async function mount(root, route) {
   renderAll();
   root.dataset.ready = 'new';
   return null;
+}
+
+function withNote(field, note) {
+  field.insertBefore(note, field.querySelector('.error'));
+  return field;
 }
 
 function orderOf(type) {

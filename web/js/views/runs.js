@@ -1,6 +1,7 @@
 // Runs: the stored runs, sorted and filtered by the server (GET /api/runs), with open, rerun,
 // CSV download, stop and delete, and a selection of 2-6 runs to compare.
 import { get, post, del, traceUrl, download } from '../api.js';
+import { diagnosticBadges, statusWithDiagnostics } from '../diagnostics.js';
 import { h, clear, fmt, fmtDate, statusBadge, controllerLabel, scenarioLabel, toast, debounce, ACTIVE, CONTROLLER_ORDER, SCENARIO_ORDER } from '../util.js';
 
 const PAGE = 50;
@@ -19,13 +20,14 @@ const COLUMNS = [
 ];
 
 // The table state survives navigation within the page.
-const saved = { sort: '-created_at', controller: '', status: '', scenario: '', q: '', offset: 0, selected: new Set() };
+const saved = { sort: '-created_at', controller: '', status: '', scenario: '', suite: '', q: '', offset: 0, selected: new Set() };
 
 export async function mount(root) {
   const st = saved;
   let timer = null;
   let disposed = false;
   let lastRuns = [];
+  let refreshSuites = () => {};
 
   const compareBtn = h('button.btn.btn-primary', { type: 'button', id: 'compare-selected', on: { click: () => { location.hash = `#/compare?ids=${[...st.selected].join(',')}`; } } }, 'Compare');
   const clearSel = h('button.btn', { type: 'button', on: { click: () => { st.selected.clear(); renderRows(lastRuns); updateSel(); } } }, 'Clear selection');
@@ -40,7 +42,40 @@ export async function mount(root) {
     h('label.field', { style: { width: '240px' } }, h('span.small', 'Name'), search),
     sel('controller', 'Controller', CONTROLLER_ORDER.map((c) => [c, controllerLabel(c)])),
     sel('status', 'Status', ['queued', 'running', 'completed', 'diverged', 'stopped', 'failed', 'interrupted'].map((s) => [s, s])),
-    sel('scenario', 'Scenario', SCENARIO_ORDER.map((s) => [s, s]))));
+    sel('scenario', 'Scenario', SCENARIO_ORDER.map((s) => [s, s])),
+    suiteFilter()));
+
+  // Suites: filter the table by one, delete one with all its runs (GET/DELETE /api/suites).
+  function suiteFilter() {
+    const select = h('select', { id: 'suite-filter', 'aria-label': 'Suite', on: { change: () => { st.suite = select.value; st.offset = 0; load(); drawDelete(); } } }, h('option', { value: '' }, 'all'));
+    const delBtn = h('button.btn.btn-sm.btn-danger', { type: 'button', id: 'delete-suite', hidden: true, on: { click: () => removeSuite() } }, 'Delete suite');
+    const box = h('label.field', { style: { width: '260px' } }, h('span.small', 'Suite'), h('div.row', select, delBtn));
+    const drawDelete = () => { delBtn.hidden = !st.suite; delBtn.textContent = st.suite ? `Delete suite ${st.suite}` : 'Delete suite'; };
+    const fill = async () => {
+      try {
+        const suites = await get('/api/suites');
+        clear(select).append(h('option', { value: '' }, 'all'), ...suites.map((x) => h('option', { value: String(x.id), selected: String(x.id) === st.suite },
+          `#${x.id} ${x.kind} (${x.gains}) · ${x.runs} runs${x.active ? `, ${x.active} active` : ''}`)));
+        if (st.suite && !suites.some((x) => String(x.id) === st.suite)) { st.suite = ''; }
+        drawDelete();
+      } catch { /* the list is a convenience; the table still works */ }
+    };
+    async function removeSuite() {
+      const id = st.suite;
+      if (!id || !confirm(`Delete suite #${id} and all its runs with their traces? This cannot be undone.`)) return;
+      try {
+        await del(`/api/suites/${encodeURIComponent(id)}`);
+        toast(`Suite #${id} and its runs deleted`, 'ok');
+        st.suite = '';
+        st.offset = 0;
+        await fill();
+        load();
+      } catch (e) { toast(`Delete failed: ${e.message}`, 'error'); }
+    }
+    refreshSuites = fill;
+    fill();
+    return box;
+  }
 
   const thead = h('thead');
   const tbody = h('tbody');
@@ -67,7 +102,7 @@ export async function mount(root) {
   function renderRows(runs) {
     clear(tbody);
     if (!runs.length) {
-      tbody.append(h('tr', h('td.empty', { colspan: String(COLUMNS.length) }, st.q || st.controller || st.status || st.scenario ? 'No run matches these filters.' : 'No runs yet. Start one from New experiment or run the paper suite.')));
+      tbody.append(h('tr', h('td.empty', { colspan: String(COLUMNS.length) }, st.q || st.controller || st.status || st.scenario || st.suite ? 'No run matches these filters.' : 'No runs yet. Start one from New experiment or run the paper suite.')));
       return;
     }
     for (const r of runs) {
@@ -80,7 +115,7 @@ export async function mount(root) {
         h('td', h('a', { href: `#/live/${r.id}` }, r.name || '(unnamed)')),
         h('td', controllerLabel(r.controller)),
         h('td', r.scenario ? scenarioLabel(r.scenario) : h('span.muted', '—')),
-        h('td', statusBadge(r.status), active && typeof r.progress === 'number' ? h('span.muted.small', ` ${Math.round(r.progress * 100)} %`) : null),
+        h('td', statusWithDiagnostics(statusBadge(r.status), r), ...diagnosticBadges(r), active && typeof r.progress === 'number' ? h('span.muted.small', ` ${Math.round(r.progress * 100)} %`) : null),
         h('td.num', { dataset: { metric: 'e_rl' } }, fmt(m.e_rl, 4)),
         h('td.num', { dataset: { metric: 'e_rms' } }, fmt(m.e_rms, 4)),
         h('td.num', { dataset: { metric: 'e_max' } }, fmt(m.e_max, 4)),
@@ -116,7 +151,7 @@ export async function mount(root) {
     clearTimeout(timer);
     renderHead();
     try {
-      const res = await get(`/api/runs?${new URLSearchParams(Object.fromEntries(Object.entries({ sort: st.sort, controller: st.controller, status: st.status, scenario: st.scenario, q: st.q, limit: PAGE, offset: st.offset }).filter(([, v]) => v !== '' && v !== undefined)))}`);
+      const res = await get(`/api/runs?${new URLSearchParams(Object.fromEntries(Object.entries({ sort: st.sort, controller: st.controller, status: st.status, scenario: st.scenario, suite: st.suite, q: st.q, limit: PAGE, offset: st.offset }).filter(([, v]) => v !== '' && v !== undefined)))}`);
       if (disposed) return;
       lastRuns = res.runs || [];
       renderRows(lastRuns);
@@ -127,7 +162,8 @@ export async function mount(root) {
     } catch (e) {
       if (disposed) return;
       clear(tbody);
-      tbody.append(h('tr', h('td.empty', { colspan: String(COLUMNS.length) }, `Cannot list runs: ${e.message}`)));
+      tbody.append(h('tr', h('td.empty', { colspan: String(COLUMNS.length) }, `Cannot list runs: ${e.message}${e.status === 0 ? ' Retrying every 3 s…' : ''}`)));
+      if (e.status === 0) timer = setTimeout(() => { load(); refreshSuites(); }, 3000);  // server down: come back by itself
     }
   }
 

@@ -1,0 +1,74 @@
+#include "api/submission.hpp"
+
+#include "api/api.hpp"
+#include "experiment/config_warnings.hpp"
+#include "experiment/paper_scenarios.hpp"
+#include "json/diagnostics_json.hpp"
+
+namespace pealab::api {
+
+using Json = nlohmann::json;
+
+namespace {
+
+// {"type", "preset": "name", "params": {...}} -> {"type", "params": preset params + explicit}.
+std::string resolve_preset(Json& body, const PresetLookup& lookup) {
+  auto c = body.find("controller");
+  if (c == body.end() || !c->is_object()) return "";
+  auto p = c->find("preset");
+  if (p == c->end()) return "";
+  if (p->is_null()) {
+    c->erase(p);
+    return "";
+  }
+  if (!p->is_string() || p->get<std::string>().empty())
+    throw ApiError(400, "expected the name of a preset, got " + p->dump(), "controller.preset");
+  const std::string name = *p;
+  const std::string type = c->value("type", std::string("open_loop"));
+  const auto params = lookup ? lookup(name, type) : std::nullopt;
+  if (!params)
+    throw ApiError(400, "no preset '" + name + "' for controller " + type +
+                            " (GET /api/gain-presets lists the saved ones; 'paper' and 'tuned' are built in)",
+                   "controller.preset");
+  Json merged = *params;
+  if (auto e = c->find("params"); e != c->end() && e->is_object())
+    for (const auto& [k, v] : e->items()) merged[k] = v;  // explicit params override the preset's
+  (*c)["params"] = merged;
+  c->erase("preset");
+  return name;
+}
+
+}  // namespace
+
+Json reconcile_scenario(ExperimentConfig& cfg) {
+  if (!cfg.scenario.empty()) {
+    const auto s = find_paper_scenario(cfg.scenario);
+    if (!s) return nullptr;  // a user's own tag: theirs to keep
+    const std::string departs = scenario_departure(cfg, *s);
+    if (departs.empty()) return nullptr;
+    const std::string old = cfg.scenario;
+    cfg.scenario.clear();
+    // A different paper scenario may still match (e.g. 10 Hz edited into the 1 Hz config).
+    cfg.scenario = matching_paper_scenario(cfg);
+    std::string msg = "edited: no longer the paper's " + old + " (" + departs + " differs)";
+    msg += cfg.scenario.empty() ? "; the scenario tag was dropped" : "; tagged " + cfg.scenario + " instead";
+    return {{"code", "scenario_dropped"}, {"field", departs}, {"message", msg}, {"scenario", old}};
+  }
+  cfg.scenario = matching_paper_scenario(cfg);
+  if (cfg.scenario.empty()) return nullptr;
+  return {{"code", "scenario_derived"},
+          {"field", "scenario"},
+          {"message", "this config is the paper's " + cfg.scenario + ": tagged so"},
+          {"scenario", cfg.scenario}};
+}
+
+Submission prepare_submission(Json body, const json::ParseLimits& limits, const PresetLookup& lookup) {
+  Submission sub;
+  sub.preset = resolve_preset(body, lookup);
+  sub.config = json::parse_experiment(body, limits);
+  if (Json note = reconcile_scenario(sub.config); !note.is_null()) sub.warnings.push_back(std::move(note));
+  for (const auto& w : config_warnings(sub.config)) sub.warnings.push_back(json::to_json(w));
+  return sub;
+}
+
+}  // namespace pealab::api

@@ -1,0 +1,34 @@
+#pragma once
+// What POST /api/runs (and POST /api/validate) make of an experiment body before it is queued:
+// `controller.preset` resolved to its params (explicit params override), the config parsed and
+// range-checked, the scenario tag reconciled with the config (a paper scenario tag is kept only
+// while the config still is that scenario; an untagged config that is one gets its tag), and the
+// warnings a valid config may still deserve (Nyquist, stroke, sensor range, a dropped tag).
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "json/experiment_json.hpp"
+
+namespace pealab::api {
+
+/// A named preset's params object for a controller type, or nullopt when there is none.
+using PresetLookup = std::function<std::optional<nlohmann::json>(const std::string& name, const std::string& controller)>;
+
+struct Submission {
+  ExperimentConfig config;
+  /// [{"code", "field", "message"}]: "scenario_dropped" | "scenario_derived" | "nyquist" |
+  /// "stroke" | "sensor_range"
+  nlohmann::json warnings = nlohmann::json::array();
+  std::string preset;  ///< the preset the params came from, if any
+};
+
+/// Throws ApiError (400, field "controller.preset") or json::ConfigError (400, the field).
+Submission prepare_submission(nlohmann::json body, const json::ParseLimits& limits, const PresetLookup& lookup);
+
+/// The same reconciliation for a config built in C++ (the scenario part only); returns the note
+/// or "" when the tag was kept.
+nlohmann::json reconcile_scenario(ExperimentConfig& cfg);
+
+}  // namespace pealab::api

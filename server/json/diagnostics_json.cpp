@@ -1,0 +1,19 @@
+#include "json/diagnostics_json.hpp"
+
+namespace pealab::json {
+
+nlohmann::json to_json(const RunDiagnostics& d) {
+  return {{"samples", d.samples},
+          {"dac_rail_fraction", d.dac_rail_fraction},
+          {"chatter_fraction", d.chatter_fraction},
+          {"chatter_threshold", d.chatter_threshold},
+          {"du_max", d.du_max},
+          {"adc_range_fraction", d.adc_range_fraction},
+          {"warnings", d.warnings}};
+}
+
+nlohmann::json to_json(const ConfigWarning& w) {
+  return {{"code", w.code}, {"field", w.field}, {"message", w.message}};
+}
+
+}  // namespace pealab::json

@@ -1,0 +1,17 @@
+#pragma once
+// JSON views of run diagnostics and submission warnings (core/experiment/run_diagnostics,
+// config_warnings): stored with a run's metrics and sent back from POST /api/runs.
+#include <nlohmann/json.hpp>
+
+#include "experiment/config_warnings.hpp"
+#include "experiment/run_diagnostics.hpp"
+
+namespace pealab::json {
+
+/// {"samples", "dac_rail_fraction", "chatter_fraction", "chatter_threshold", "du_max",
+///  "adc_range_fraction", "warnings": ["saturated" | "chattering" | "adc_range", ...]}
+nlohmann::json to_json(const RunDiagnostics& d);
+/// {"code", "field", "message"}
+nlohmann::json to_json(const ConfigWarning& w);
+
+}  // namespace pealab::json
