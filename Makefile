@@ -1,6 +1,9 @@
 # Thin wrapper: the two commands of the README are `make serve` and `make test`.
 BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
+# `make serve PORT=9000 DB=/tmp/lab.db`
+PORT ?= 8080
+DB ?= data/pealab.db
 
 .PHONY: all deps configure build serve test bench clean web
 
@@ -26,8 +29,8 @@ tests/e2e/node_modules/.package-lock.json: tests/e2e/package.json tests/e2e/pack
 	cd tests/e2e && npm ci --no-audit --no-fund --loglevel=error
 
 serve: build
-	mkdir -p data
-	./$(BUILD_DIR)/pealab serve --listen 127.0.0.1:8080 --db data/pealab.db
+	mkdir -p $(dir $(DB))
+	./$(BUILD_DIR)/pealab serve --listen 127.0.0.1:$(PORT) --db $(DB)
 
 test: build
 	ctest --test-dir $(BUILD_DIR) --output-on-failure -j 2

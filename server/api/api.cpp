@@ -314,7 +314,7 @@ void Api::handle(const Request& req, http::Respond respond) const {
     return answer(static_files_.serve(req.path));
   }
   // POST /api/validate stores nothing: like a GET it needs no token (the Origin rule still holds).
-  const read_only_post = req.method == "POST" && req.path == "/api/validate";
+  const bool read_only_post = req.method == "POST" && req.path == "/api/validate";
   if (is_mutating(req.method)) {
     if (!origin_allowed(req))
       return answer(Response::error(403, "origin '" + req.origin + "' is not allowed (see --allow-origin)"));

@@ -27,8 +27,8 @@ struct Submission {
 /// Throws ApiError (400, field "controller.preset") or json::ConfigError (400, the field).
 Submission prepare_submission(nlohmann::json body, const json::ParseLimits& limits, const PresetLookup& lookup);
 
-/// The same reconciliation for a config built in C++ (the scenario part only); returns the note
-/// or "" when the tag was kept.
+/// The scenario part alone, for a config built in C++: fixes cfg.scenario and returns the
+/// warning ({"code", "field", "message", "scenario"}), or null when the tag stands as it was.
 nlohmann::json reconcile_scenario(ExperimentConfig& cfg);
 
 }  // namespace pealab::api

@@ -111,7 +111,7 @@ Response Api::save_gain_preset(const Request& req) const {
   for (std::size_t i = 0; i < info->schema.size(); ++i) full[std::string(info->schema[i].name)] = values[i];
   const std::string name = body["name"];
   const bool existed = store_.get_preset(name).has_value();
-  store_.save_preset(name, info->type, full.dump());
+  store_.save_preset(name, std::string(info->type), full.dump());
   auto r = Response::json(existed ? 200 : 201, preset_json(*store_.get_preset(name)));
   r.headers.emplace_back("Location", "/api/gain-presets/" + name);
   return r;

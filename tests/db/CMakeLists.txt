@@ -1,3 +1,4 @@
 pealab_test(run_store_test run_store_test.cpp pealab_db)
 pealab_test(migrations_test migrations_test.cpp pealab_db)
 pealab_test(storage_test storage_test.cpp pealab_db)
+pealab_test(run_store_workflow_test run_store_workflow_test.cpp pealab_db)

@@ -46,7 +46,6 @@ test('an edited paper scenario: note in the form, tag dropped, note in the run v
   await go('#/new?preset=sine_10hz', 'new');
   await page.fill('[data-path="reference.frequency"]', '5');
   await page.waitForFunction(() => /no longer the paper's sine_10hz/.test(document.querySelector('#scenario-note')?.textContent || ''));
-  await page.fill('[data-path="duration"]', '0.4');
   await page.click('#start-run');
   await page.waitForURL(/#\/live\/\d+/);
   const id = Number(/#\/live\/(\d+)/.exec(page.url())[1]);
@@ -203,7 +202,7 @@ test('database size in the header; the Runs list filters by suite and deletes on
   for (const id of suite.run_ids) await A.post(`/api/runs/${id}/stop`).catch(() => {});
   for (const id of suite.run_ids) await A.waitFinished(id, 60000);
   await page.reload();
-  await page.waitForSelector(`#suite-filter option[value="${suite.id}"]`);
+  await page.waitForSelector(`#suite-filter option[value="${suite.id}"]`, { state: 'attached' });
   await page.selectOption('#suite-filter', String(suite.id));
   await page.waitForFunction((n) => document.querySelector('.pager span')?.textContent.endsWith(`of ${n}`), suite.total);
   page.once('dialog', (dlg) => dlg.accept());

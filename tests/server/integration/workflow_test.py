@@ -14,6 +14,13 @@ import harness
 from harness import experiment
 
 
+def ctl_experiment(controller, duration=0.2):
+    """experiment() with a whole controller object ({"type", "preset"?, "params"?})."""
+    e = experiment(duration)
+    e["controller"] = controller
+    return e
+
+
 class WorkflowTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
@@ -128,17 +135,17 @@ class WorkflowTest(unittest.TestCase):
         self.assertEqual(st, 200, "saving under the same name replaces")
         st, lst = self.s.get("/api/gain-presets")
         self.assertIn("lab pid 1", [x["name"] for x in lst])
-        r = self.submit(experiment(0.2, controller={"type": "pid_dob", "preset": "lab pid 1", "params": {name1: pid["defaults"][name1] * 2}}))
+        r = self.submit(ctl_experiment({"type": "pid_dob", "preset": "lab pid 1", "params": {name1: pid["defaults"][name1] * 2}}))
         self.assertEqual(r["preset"], "lab pid 1")
         st, run = self.s.get(f"/api/runs/{r['id']}")
         self.assertEqual(run["config"]["controller"]["params"][name0], v0)
         self.assertEqual(run["config"]["controller"]["params"][name1], pid["defaults"][name1] * 2, "explicit params override")
         self.assertNotIn("preset", run["config"]["controller"])
         # Built-in names resolve too.
-        self.submit(experiment(0.2, controller={"type": "pid_dob", "preset": "paper"}))
+        self.submit(ctl_experiment({"type": "pid_dob", "preset": "paper"}))
         for body, field in [
-            (experiment(0.2, controller={"type": "pid_dob", "preset": "nope"}), "controller.preset"),
-            (experiment(0.2, controller={"type": "asmc", "preset": "lab pid 1"}), "controller.preset"),
+            (ctl_experiment({"type": "pid_dob", "preset": "nope"}), "controller.preset"),
+            (ctl_experiment({"type": "asmc", "preset": "lab pid 1"}), "controller.preset"),
         ]:
             st, err = self.s.post("/api/runs", body)
             self.assertEqual((st, err.get("field")), (400, field), err)

@@ -494,13 +494,13 @@ export async function mount(root, route) {
       } } }, 'Stop'));
     }
     const fin = finalParams({ ...(state.detail || {}), events: state.events });
-    actions.append(
+    actions.append(...[  // (Element.append prints a null child as "null": filtered below)
       h('a.btn', { href: `#/new?from=${encodeURIComponent(id)}`, title: 'The config as the run started' }, 'Edit & rerun'),
       fin.changed ? h('a.btn', { id: 'rerun-final', href: `#/new?from=${encodeURIComponent(id)}&gains=final`, title: 'The config with the gains as they were when the run ended (live-tuned)' }, 'Rerun with the final gains') : null,
       state.detail ? h('button.btn', { type: 'button', id: 'save-preset', title: 'Save the gains this run ended with as a named preset', on: { click: () => savePreset(fin.params) } }, 'Save gains…') : null,
       h('button.btn', { type: 'button', disabled: active, on: { click: () => download(traceUrl(id, { format: 'csv' }), `pealab-run-${id}.csv`).catch((e) => toast(e.message, 'error')) } }, 'CSV'),
       h('button.btn', { type: 'button', disabled: active, on: { click: () => download(traceUrl(id, { format: 'mat' }), `pealab-run-${id}.mat`).catch((e) => toast(e.message, 'error')) } }, '.mat'),
-    );
+    ].filter(Boolean));
     if (r.error) statusLine.textContent = r.error;
   }
 
@@ -558,6 +558,12 @@ export async function mount(root, route) {
     if (!m) { metricsPanel.append(h('p.muted.small', 'No metrics.')); return; }
     metricsPanel.append(h('div.metric-cards', ['e_rl', 'e_rms', 'e_max', 'u_rms', 'du_max', 'stroke'].filter((k) => k in m).map((k) =>
       h('div.metric-card', { dataset: { metric: k } }, h('div.k', `${METRIC_LABELS[k]} (${METRIC_UNITS[k]})`), h('div.v', fmt(m[k], 4))))));
+    const dg = m.diagnostics;
+    if (dg && typeof dg === 'object') {
+      const pc = (f) => `${(100 * (f || 0)).toPrecision(2)} %`;
+      metricsPanel.append(h('p.small', { id: 'run-diagnostics', dataset: { warnings: (dg.warnings || []).join(',') } },
+        `Diagnostics: u at a DAC rail ${pc(dg.dac_rail_fraction)} of samples · |du| > ${fmt(dg.chatter_threshold, 3)} V in ${pc(dg.chatter_fraction)} of steps (du_max ${fmt(dg.du_max, 3)} V) · x at an ADC end ${pc(dg.adc_range_fraction)}`));
+    }
     metricsPanel.append(h('div.row', { style: { marginTop: '8px' } }, h('a.btn.btn-sm', { href: '#/runs' }, 'All runs'),
       h('a.btn.btn-sm', { href: `#/compare?ids=${encodeURIComponent(id)}` }, 'Compare…')));
   }
