@@ -52,6 +52,11 @@ Json reconcile_scenario(ExperimentConfig& cfg) {
     cfg.scenario = matching_paper_scenario(cfg);
     std::string msg = "edited: no longer the paper's " + old + " (" + departs + " differs)";
     msg += cfg.scenario.empty() ? "; the scenario tag was dropped" : "; tagged " + cfg.scenario + " instead";
+    // The preset's title as the name would still say "sine 10 Hz": mark it.
+    if (cfg.name == s->title) {
+      cfg.name += " (edited)";
+      msg += "; named '" + cfg.name + "'";
+    }
     return {{"code", "scenario_dropped"}, {"field", departs}, {"message", msg}, {"scenario", old}};
   }
   cfg.scenario = matching_paper_scenario(cfg);

@@ -56,6 +56,7 @@ class WorkflowTest(unittest.TestCase):
         run = self.s.wait_status(r["id"])
         self.assertEqual(run["scenario"], "")
         self.assertEqual(run["config"]["scenario"], "")
+        self.assertEqual(run["name"], "sine 10 Hz (edited)", "the preset's title no longer names it")
         notes = [ev for ev in run["events"] if ev["kind"] == "warning" and ev["t"] is None]
         self.assertTrue(any(n["payload"]["code"] == "scenario_dropped" for n in notes), run["events"])
         st, page = self.s.get("/api/runs?scenario=sine_10hz&limit=500")
