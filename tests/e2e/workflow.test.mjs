@@ -106,6 +106,15 @@ test('finished runs open as stored at once; #/live/99999 says there is no such r
   assert.equal(await page.getAttribute('main', 'data-status'), 'completed');
   assert.equal(await page.locator('.view-head button', { hasText: 'Stop' }).count(), 0, 'no Stop for a finished run');
   log(`stored 2 s run (${await page.getAttribute('#live-charts', 'data-points')} samples) shown in ${ms} ms`);
+  // The issue's case: a 20 s olnn_smc run, 22 channels (it took about 7 s over the stream).
+  const big = await A.post('/api/runs', small({ name: 'wf stored 20 s', duration: 20, settle: 1, controller: { type: 'olnn_smc', params: {} } }));
+  await A.waitFinished(big.id, 60000);
+  const t1 = Date.now();
+  await go(`#/live/${big.id}`, 'live-stored');
+  const ms20 = Date.now() - t1;
+  const detail20 = await A.get(`/api/runs/${big.id}`);
+  log(`stored 20 s olnn_smc run (${detail20.channels.length} channels, ${detail20.samples} samples; ${await page.getAttribute('#live-charts', 'data-stored')}) shown in ${ms20} ms`);
+  assert.equal(await page.locator('.view-head button', { hasText: 'Stop' }).count(), 0);
   await go('#/live/99999', 'live-missing');
   assert.match(await page.textContent('.view-head h1'), /No run 99999/);
 });

@@ -140,6 +140,7 @@ export async function mount(root, route) {
       state.store = new ColumnStore(state.channels, Math.max(1024, (tr.n || 0) + 64));
       state.store.push(tr.columns || {});
       state.samples = tr.n || 0;
+      toolbar.querySelectorAll('.stat').forEach((el) => { if (!el.contains(stats.samples) && !el.contains(stats.render)) el.style.display = 'none'; });  // no stream: no frame figures
       buildCharts();
       setProgress(d.total_steps ? Math.min(1, (d.samples || 0) / d.total_steps) : 1);
       statusLine.textContent = tr.decimated ? `Stored trace, min/max decimated to ${tr.n.toLocaleString('en-US')} rows of ${rows.toLocaleString('en-US')} (CSV and .mat hold every sample).` : '';
