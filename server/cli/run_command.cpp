@@ -6,6 +6,9 @@
 
 #include "cli/commands.hpp"
 #include "experiment/experiment.hpp"
+#include "experiment/config_warnings.hpp"
+#include "experiment/run_diagnostics.hpp"
+#include "json/diagnostics_json.hpp"
 #include "json/experiment_json.hpp"
 #include "json/trace_csv.hpp"
 
@@ -50,10 +53,16 @@ int run(const RunOptions& o) {
   }
   Experiment exp(cfg);
   exp.run();
+  nlohmann::json metrics = json::to_json(exp.metrics());
+  // The same diagnostics the server stores with a run (rails, chattering, ADC ends).
+  metrics["diagnostics"] = json::to_json(diagnose_run(exp.trace().channel(0), exp.trace().channel(4), exp.trace().channel(2),
+                                                      cfg.backend.plant, cfg.metrics.from, cfg.metrics.to));
   nlohmann::json out = {{"name", cfg.name},
                         {"status", to_string(exp.status())},
-                        {"metrics", json::to_json(exp.metrics())},
+                        {"metrics", metrics},
                         {"steps", exp.steps_done()}};
+  // Warnings a valid config may still deserve (Nyquist, stroke, sensor range), on stderr.
+  for (const auto& w : config_warnings(cfg)) std::cerr << "pealab run: warning: " << w.field << ": " << w.message << "\n";
   if (exp.status() == RunStatus::kDiverged) out["reason"] = exp.divergence_reason();
   std::cout << out.dump() << "\n";
   if (trace_file.is_open()) {

@@ -43,6 +43,7 @@ class RunCommand(unittest.TestCase):
         for k in ("e_rl", "e_rms", "e_max", "u_rms", "du_max"):
             self.assertIn(k, out["metrics"])
         self.assertGreater(out["metrics"]["e_rms"], 0.1)  # open loop at 10 Hz lags
+        self.assertEqual(out["metrics"]["diagnostics"]["warnings"], [])  # as the server stores them
 
     def test_trace_csv_has_header_and_every_sample(self):
         trace = os.path.join(self.dir.name, "t.csv")
