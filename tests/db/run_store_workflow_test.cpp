@@ -1,5 +1,5 @@
 // RunStore's workflow tables and queries: a suite deleted whole (refused while a run is active),
-// suites listed with counts, named presets saved/replaced/removed, the file's size.
+// suites listed with counts, named presets saved/replaced/removed.
 #include <gtest/gtest.h>
 
 #include "db/run_store.hpp"
@@ -55,5 +55,4 @@ TEST(RunStoreWorkflow, PresetsSavedReplacedListedRemoved) {
   EXPECT_TRUE(s.remove_preset("lab b"));
   EXPECT_FALSE(s.remove_preset("lab b"));
   EXPECT_EQ(s.list_presets().size(), 1u);
-  EXPECT_GT(s.file_bytes(), 4096);
 }

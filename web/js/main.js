@@ -118,8 +118,8 @@ async function pollHealth() {
     if (!version) version = (await get('/api/version')).version || '';
     const hs = await get('/api/health');
     health.className = 'health ok';
-    // Database size: the storage branch's disk figures when present, else db_bytes.
-    const dbBytes = hs.db_bytes ?? (hs.disk && hs.disk.db_bytes);
+    // Database size (health.storage, with the WAL): a full disk should not come as a surprise.
+    const dbBytes = hs.storage ? (hs.storage.db_bytes || 0) + (hs.storage.wal_bytes || 0) : undefined;
     health.textContent = `v${version} · ${hs.running ?? 0} running · ${hs.queued ?? 0} queued${Number.isFinite(dbBytes) ? ` · db ${fmtBytes(dbBytes)}` : ''}`;
     health.dataset.dbBytes = Number.isFinite(dbBytes) ? String(dbBytes) : '';
     health.title = Number.isFinite(dbBytes) ? `server status; the database file holds ${dbBytes.toLocaleString('en-US')} bytes (Runs → Suite to delete a whole suite)` : 'server status';
