@@ -164,7 +164,7 @@ class WorkflowTest(unittest.TestCase):
     def test_health_db_bytes(self):
         st, h = self.s.get("/api/health")
         self.assertEqual(st, 200)
-        self.assertGreater(h["storage"]["db_bytes"], 4096)  # shown in the dashboard's header
+        self.assertGreater(h["storage"]["db_bytes"] + h["storage"]["wal_bytes"], 4096)  # the header shows their sum
 
     def test_delete_suite_refused_while_active_then_removes_every_run(self):
         st, suite = self.s.post("/api/suites/paper", {"gains": "paper"})
