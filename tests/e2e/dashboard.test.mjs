@@ -371,7 +371,7 @@ test('with --token-file: the UI asks for the token, stores it, and sends it (RES
   const tokenDir = fs.mkdtempSync(path.join(OUT, 'token-'));
   const tokenFile = path.join(tokenDir, 'token');
   const token = 'e2e-secret-token-0123456789';
-  fs.writeFileSync(tokenFile, `${token}\n`);
+  fs.writeFileSync(tokenFile, `${token}\n`, { mode: 0o600 });  // pealab serve refuses a token file others can read
   const secured = await startServer({ outDir: OUT, extraArgs: ['--token-file', tokenFile], name: 'server-token', external: false });
   const p2 = await browser.ctx.newPage();
   const own = [];
