@@ -7,6 +7,9 @@
 
 #include "cli/commands.hpp"
 #include "experiment/experiment.hpp"
+#include "experiment/config_warnings.hpp"
+#include "experiment/run_diagnostics.hpp"
+#include "json/diagnostics_json.hpp"
 #include "json/experiment_json.hpp"
 #include "json/trace_csv.hpp"
 #include "plugins/plugin_loader.hpp"
@@ -67,10 +70,16 @@ int run(const RunOptions& o) {
   Experiment& exp = *built;
   exp.run();
   const char* fault = exp.controller().fault();
+  nlohmann::json metrics = json::to_json(exp.metrics());
+  // The same diagnostics the server stores with a run (rails, chattering, ADC ends).
+  metrics["diagnostics"] = json::to_json(diagnose_run(exp.trace().channel(0), exp.trace().channel(4), exp.trace().channel(2),
+                                                      cfg.backend.plant, cfg.metrics.from, cfg.metrics.to));
   nlohmann::json out = {{"name", cfg.name},
                         {"status", fault ? "failed" : to_string(exp.status())},
-                        {"metrics", json::to_json(exp.metrics())},
+                        {"metrics", metrics},
                         {"steps", exp.steps_done()}};
+  // Warnings a valid config may still deserve (Nyquist, stroke, sensor range), on stderr.
+  for (const auto& w : config_warnings(cfg)) std::cerr << "pealab run: warning: " << w.field << ": " << w.message << "\n";
   if (fault) out["reason"] = fault;  // a plugin threw in step: exit status 1 below
   else if (exp.status() == RunStatus::kDiverged) out["reason"] = exp.divergence_reason();
   if (const auto* info = find_controller(cfg.controller.type); info && !info->plugin_file.empty()) {
