@@ -301,9 +301,10 @@ void RunManager::execute_stage(const std::shared_ptr<LiveRun>& run_ptr) {
           for (auto it = applied.begin(); it != applied.end(); ++it) p[it.key()] = it.value();
           run.params_ = std::move(p);
         }
-        boost::asio::post(db_writer_, [done = std::move(current.done), res = ParamResult{200, {{"applied", applied}, {"t", box.t}}}] {
-          done(res);
-        });
+        ParamResult res;
+        res.applied = applied;
+        res.t = box.t;
+        boost::asio::post(db_writer_, [done = std::move(current.done), res = std::move(res)] { done(res); });
         holding = false;
         box.state.store(0, std::memory_order_release);
       }
@@ -345,7 +346,10 @@ void RunManager::execute_stage(const std::shared_ptr<LiveRun>& run_ptr) {
     }
     if (holding)  // the loop ended before it took the change
       boost::asio::post(db_writer_, [done = std::move(current.done)] {
-        done({409, {{"error", "the run ended before the change was applied"}}});
+        ParamResult res;
+        res.outcome = ParamResult::Outcome::kNotRunning;
+        res.message = "the run ended before the change was applied";
+        done(std::move(res));
       });
   });
 
