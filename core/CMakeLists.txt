@@ -15,6 +15,7 @@ add_library(pealab_core STATIC
   experiment/paper_scenarios.cpp
   experiment/paper_suite.cpp
   experiment/tuning.cpp
+  experiment/study.cpp
 )
 target_include_directories(pealab_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pealab_core PUBLIC Eigen3::Eigen)

@@ -20,6 +20,7 @@ add_library(pealab_db STATIC
   run_store.cpp
   trace_codec.cpp
   db_files.cpp
+  study_store.cpp
   ${PEALAB_EMBEDDED_SQL}
 )
 target_include_directories(pealab_db PUBLIC ${PROJECT_SOURCE_DIR})

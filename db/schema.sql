@@ -1,4 +1,4 @@
--- The current pealab database schema, in one piece (PRAGMA user_version = 4).
+-- The current pealab database schema, in one piece (PRAGMA user_version = 8).
 -- Databases are built and upgraded only by db/migrations/NNNN_*.sql, applied in order at start;
 -- this file is the readable sum of them, and tests/db/migrations_test.cpp proves the two agree.
 
@@ -9,6 +9,20 @@ CREATE TABLE suites (
   created_at TEXT NOT NULL,
   jobs       TEXT NOT NULL,                   -- JSON array: one descriptor per run, in suite order
   result     TEXT                             -- JSON {rows, claims} once evaluated (a cache)
+);
+
+-- A base experiment swept over axes (or Monte-Carlo samples of it); its runs are its points.
+CREATE TABLE studies (
+  id          INTEGER PRIMARY KEY AUTOINCREMENT,
+  name        TEXT    NOT NULL,
+  kind        TEXT    NOT NULL CHECK (kind IN ('grid', 'monte_carlo')),
+  spec        TEXT    NOT NULL,               -- the study spec JSON as given
+  digest      TEXT    NOT NULL,               -- FNV-1a 64 of the spec (shards carry it)
+  points      INTEGER NOT NULL,
+  status      TEXT    NOT NULL CHECK (status IN ('running', 'completed', 'stopped', 'failed', 'interrupted')),
+  source      TEXT    NOT NULL DEFAULT 'server',  -- 'server' | 'merge' (imported shard results)
+  created_at  TEXT    NOT NULL,
+  finished_at TEXT
 );
 
 CREATE TABLE runs (
@@ -35,11 +49,15 @@ CREATE TABLE runs (
   version     TEXT    NOT NULL,               -- pealab version that ran it
   suite_id    INTEGER REFERENCES suites (id) ON DELETE SET NULL,
   finals      TEXT,                           -- JSON {"name": number} computed at the end, or NULL
-  events_dropped INTEGER NOT NULL DEFAULT 0   -- events not stored (beyond the per-run cap)
+  events_dropped INTEGER NOT NULL DEFAULT 0,  -- events not stored (beyond the per-run cap)
+  study_id    INTEGER REFERENCES studies (id) ON DELETE SET NULL,
+  study_index INTEGER,                        -- the point's index in its study
+  study_point TEXT                            -- JSON {PATH: VALUE} of the point
 );
 CREATE INDEX runs_by_created ON runs (created_at);
 CREATE INDEX runs_by_status ON runs (status);
 CREATE INDEX runs_by_suite ON runs (suite_id);
+CREATE INDEX runs_by_study ON runs (study_id, study_index);
 
 -- One row per recorded channel. encoding 'zstd-poly-shuffle-64k': blocks of 64 Ki samples,
 -- each compressed on its own, with XXH64 checksums (db/trace_codec.hpp); 'f64le' (older rows):

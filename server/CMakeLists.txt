@@ -21,6 +21,11 @@ add_library(pealab_server STATIC
   cli/suite_command.cpp
   cli/tune_command.cpp
   cli/bench_command.cpp
+  cli/study_command.cpp
+  json/study_json.cpp
+  studies/study_runner.cpp
+  studies/shards.cpp
+  studies/study_db.cpp
   json/suite_json.cpp
   suite/suite_runner.cpp
   presets/presets.cpp

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   pealab::cli::add_tune_command(app);
   pealab::cli::add_bench_command(app);
   pealab::cli::add_plantd_command(app);
+  pealab::cli::add_study_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -12,6 +12,7 @@ void add_bench_command(CLI::App& app);
 void add_plantd_command(CLI::App& app);
 /// `pealab bench realtime`, a subcommand of bench.
 void add_bench_realtime_command(CLI::App& bench);
+void add_study_command(CLI::App& app);
 
 /// Evaluations `pealab tune` spends by default (the committed presets use this budget).
 inline constexpr int kDefaultTuneBudget = 600;

@@ -74,10 +74,12 @@ std::map<std::string, std::string> describe(Connection& c) {
 
 }  // namespace
 
-TEST(Migrations, NumberedWithoutGaps) {
+// Numbers are assigned per branch (see db/embed_sql.cmake): increasing and unique, from 1.
+TEST(Migrations, NumberedInIncreasingOrder) {
   ASSERT_GT(kMigrationCount, 0u);
-  for (std::size_t i = 0; i < kMigrationCount; ++i) EXPECT_EQ(kMigrations[i].version, static_cast<int>(i) + 1);
-  EXPECT_EQ(RunStore::latest_schema_version(), static_cast<int>(kMigrationCount));
+  EXPECT_EQ(kMigrations[0].version, 1);
+  for (std::size_t i = 1; i < kMigrationCount; ++i) EXPECT_GT(kMigrations[i].version, kMigrations[i - 1].version);
+  EXPECT_EQ(RunStore::latest_schema_version(), kMigrations[kMigrationCount - 1].version);
 }
 
 TEST(Migrations, BuildTheSchemaOfSchemaSql) {

@@ -1,0 +1,288 @@
+#include "json/study_json.hpp"
+
+#include <cmath>
+#include <sstream>
+
+#include "json/json_body.hpp"
+
+namespace pealab::json {
+
+using nlohmann::json;
+
+namespace {
+
+// A path segment: a key, optionally followed by [index] ("disturbances[0]").
+struct Segment {
+  std::string key;
+  long index = -1;
+};
+
+std::vector<Segment> split_path(const std::string& path, const std::string& field) {
+  std::vector<Segment> out;
+  std::size_t start = 0;
+  if (path.empty() || path.size() > 200) throw ConfigError(field, "expected a dotted config path such as reference.frequency");
+  while (start <= path.size()) {
+    const std::size_t dot = path.find('.', start);
+    std::string part = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    Segment s;
+    if (const auto lb = part.find('['); lb != std::string::npos) {
+      if (part.back() != ']' || lb + 2 > part.size() - 1)
+        throw ConfigError(field, "bad index in path segment '" + part + "' (expected key[N])");
+      const std::string digits = part.substr(lb + 1, part.size() - lb - 2);
+      for (char c : digits)
+        if (c < '0' || c > '9') throw ConfigError(field, "bad index in path segment '" + part + "' (expected key[N])");
+      s.index = std::stol(digits);
+      part = part.substr(0, lb);
+    }
+    if (part.empty()) throw ConfigError(field, "empty segment in path '" + path + "'");
+    s.key = part;
+    out.push_back(s);
+    if (dot == std::string::npos) break;
+    start = dot + 1;
+  }
+  return out;
+}
+
+std::string show_point(const json& point) {
+  std::string s = point.dump();
+  if (s.size() > 160) s = s.substr(0, 157) + "...";
+  return s;
+}
+
+double number_in(const json& v, const std::string& field, double lo, double hi) {
+  if (!v.is_number()) throw ConfigError(field, "expected a number, got " + (v.is_string() ? v.dump() : std::string(v.type_name())));
+  const double x = v.get<double>();
+  if (!std::isfinite(x) || x < lo || x > hi) {
+    std::ostringstream os;
+    os.precision(10);
+    os << x << " is out of range; allowed [" << lo << ", " << hi << "]";
+    throw ConfigError(field, os.str());
+  }
+  return x;
+}
+
+void check_keys(const json& j, const std::string& path, std::initializer_list<const char*> allowed) {
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    bool ok = false;
+    std::string list;
+    for (const char* a : allowed) {
+      ok = ok || it.key() == a;
+      list += (list.empty() ? "" : ", ") + std::string(a);
+    }
+    if (!ok) throw ConfigError(path.empty() ? it.key() : path + "." + it.key(), "unknown field (allowed: " + list + ")");
+  }
+}
+
+// Field path of one axis in the spec: grid["reference.frequency"].
+std::string axis_field(const char* section, const std::string& path) { return std::string(section) + "[\"" + path + "\"]"; }
+
+}  // namespace
+
+const json* find_path(const json& doc, const std::string& path) {
+  const json* cur = &doc;
+  for (const auto& s : split_path(path, path)) {
+    if (!cur->is_object()) return nullptr;
+    auto it = cur->find(s.key);
+    if (it == cur->end()) return nullptr;
+    cur = &*it;
+    if (s.index >= 0) {
+      if (!cur->is_array() || static_cast<std::size_t>(s.index) >= cur->size()) return nullptr;
+      cur = &(*cur)[static_cast<std::size_t>(s.index)];
+    }
+  }
+  return cur;
+}
+
+void set_path(json& doc, const std::string& path, const json& value, const std::string& field) {
+  json* cur = &doc;
+  std::string walked;
+  for (const auto& s : split_path(path, field)) {
+    if (cur->is_null()) *cur = json::object();
+    if (!cur->is_object())
+      throw ConfigError(field, "cannot follow '" + path + "': " + (walked.empty() ? "the base" : "'" + walked + "'") +
+                                   " is not an object in the base experiment");
+    walked += (walked.empty() ? "" : ".") + s.key;
+    cur = &(*cur)[s.key];
+    if (s.index >= 0) {
+      if (!cur->is_array() || static_cast<std::size_t>(s.index) >= cur->size())
+        throw ConfigError(field, "cannot follow '" + path + "': the base experiment has no '" + walked + "[" +
+                                     std::to_string(s.index) + "]'");
+      cur = &(*cur)[static_cast<std::size_t>(s.index)];
+      walked += "[" + std::to_string(s.index) + "]";
+    }
+  }
+  *cur = value;
+}
+
+Study Study::parse_text(const std::string& text, const ParseLimits& limits) {
+  json j;
+  try {
+    j = parse_body(text);
+  } catch (const json::exception& e) {
+    throw ConfigError("", std::string("invalid JSON: ") + e.what());
+  }
+  return parse(j, limits);
+}
+
+Study Study::parse(const json& spec, const ParseLimits& limits) {
+  if (!spec.is_object()) throw ConfigError("", "a study spec is an object {\"name\", \"base\", \"grid\" | \"vary\"}");
+  check_keys(spec, "", {"name", "base", "grid", "samples", "seed", "vary", "keep_traces", "rank_by"});
+  Study s;
+  s.spec_ = spec;
+  s.limits_ = limits;
+  if (auto it = spec.find("name"); it != spec.end()) {
+    if (!it->is_string() || it->get<std::string>().size() > 200) throw ConfigError("name", "expected a string of at most 200 characters");
+    s.name_ = it->get<std::string>();
+  } else {
+    s.name_ = "study";
+  }
+  auto base = spec.find("base");
+  if (base == spec.end() || !base->is_object()) throw ConfigError("base", "expected the base experiment (an object)");
+  s.base_ = *base;
+  ExperimentConfig base_cfg;
+  try {
+    base_cfg = parse_experiment(s.base_, limits);
+  } catch (const ConfigError& e) {
+    throw ConfigError("base." + e.field(), std::string(e.what()).substr(e.field().empty() ? 0 : e.field().size() + 2));
+  }
+  if (auto it = spec.find("keep_traces"); it != spec.end())
+    s.keep_traces_ = static_cast<int>(number_in(*it, "keep_traces", 0, 50));
+  if (auto it = spec.find("rank_by"); it != spec.end()) {
+    static const char* kMetrics[] = {"e_rl", "e_rms", "e_max", "u_rms", "du_max"};
+    bool ok = false;
+    for (const char* m : kMetrics) ok = ok || (it->is_string() && it->get<std::string>() == m);
+    if (!ok) throw ConfigError("rank_by", "expected one of e_rl, e_rms, e_max, u_rms, du_max");
+    s.rank_by_ = it->get<std::string>();
+  }
+
+  const bool has_grid = spec.contains("grid"), has_vary = spec.contains("vary");
+  if (has_grid == has_vary) throw ConfigError(has_grid ? "vary" : "grid", "a study has either \"grid\" or \"vary\" (Monte-Carlo), exactly one");
+  if (has_grid) {
+    s.kind_ = "grid";
+    for (const char* k : {"samples", "seed"})
+      if (spec.contains(k)) throw ConfigError(k, "only for Monte-Carlo studies (with \"vary\")");
+    const json& g = spec["grid"];
+    if (!g.is_object() || g.empty()) throw ConfigError("grid", "expected an object {PATH: values} with at least one axis");
+    for (auto it = g.begin(); it != g.end(); ++it) {
+      const std::string field = axis_field("grid", it.key());
+      split_path(it.key(), field);
+      Axis a;
+      a.path = it.key();
+      const json& v = it.value();
+      if (v.is_array()) {
+        if (v.empty() || v.size() > kMaxStudyPoints) throw ConfigError(field, "expected 1 to 100000 values");
+        for (std::size_t i = 0; i < v.size(); ++i) {
+          if (v[i].is_object() || v[i].is_array() || v[i].is_null())
+            throw ConfigError(field + "[" + std::to_string(i) + "]", "expected a number, string or boolean");
+          a.values.push_back(v[i]);
+        }
+      } else if (v.is_object() && v.size() == 1 && (v.contains("linspace") || v.contains("logspace"))) {
+        const bool log = v.contains("logspace");
+        const std::string f = field + (log ? ".logspace" : ".linspace");
+        const json& r = v.begin().value();
+        if (!r.is_array() || r.size() != 3) throw ConfigError(f, "expected [a, b, n]");
+        const double lo = number_in(r[0], f + "[0]", log ? -300 : -1e300, log ? 300 : 1e300);
+        const double hi = number_in(r[1], f + "[1]", log ? -300 : -1e300, log ? 300 : 1e300);
+        if (!r[2].is_number_integer()) throw ConfigError(f + "[2]", "n: expected an integer in [1, 100000]");
+        const double n = number_in(r[2], f + "[2]", 1, static_cast<double>(kMaxStudyPoints));
+        for (double x : log ? study::logspace(lo, hi, static_cast<std::size_t>(n)) : study::linspace(lo, hi, static_cast<std::size_t>(n)))
+          a.values.emplace_back(x);
+      } else {
+        throw ConfigError(field, "expected a list of values, {\"linspace\": [a, b, n]} or {\"logspace\": [a, b, n]}");
+      }
+      s.sizes_.push_back(a.values.size());
+      s.axes_.push_back(std::move(a));
+    }
+    s.size_ = study::grid_size(s.sizes_);
+    if (s.size_ > kMaxStudyPoints)
+      throw ConfigError("grid", "the product of the axes has more than 100000 points; split the study");
+  } else {
+    s.kind_ = "monte_carlo";
+    auto n = spec.find("samples");
+    if (n == spec.end() || !n->is_number_integer()) throw ConfigError("samples", "expected an integer in [1, 100000]");
+    s.size_ = static_cast<std::size_t>(number_in(*n, "samples", 1, static_cast<double>(kMaxStudyPoints)));
+    if (auto sd = spec.find("seed"); sd != spec.end()) {
+      if (!sd->is_number_integer() || sd->get<double>() < 0 || sd->get<double>() > 9007199254740991.0)
+        throw ConfigError("seed", "expected an integer in [0, 9007199254740991]");
+      s.seed_ = sd->get<std::uint64_t>();
+    }
+    const json& v = spec["vary"];
+    if (!v.is_object() || v.empty()) throw ConfigError("vary", "expected an object {PATH: distribution} with at least one entry");
+    const json canonical = to_json(base_cfg);  // every default spelled out: the values "relative" scales
+    for (auto it = v.begin(); it != v.end(); ++it) {
+      const std::string field = axis_field("vary", it.key());
+      split_path(it.key(), field);
+      Axis a;
+      a.path = it.key();
+      const json* bv = find_path(canonical, a.path);
+      if (!bv) bv = find_path(s.base_, a.path);
+      if (!bv || !bv->is_number())
+        throw ConfigError(field, "'" + a.path + "' is not a numeric field of the base experiment (Monte-Carlo varies numbers)");
+      a.base_value = bv->get<double>();
+      a.integer = bv->is_number_integer();
+      const json& d = it.value();
+      if (!d.is_object() || d.size() != 1)
+        throw ConfigError(field, "expected one of {\"relative\": r}, {\"uniform\": [lo, hi]}, {\"normal\": [mean, std]}");
+      const std::string key = d.begin().key();
+      const json& p = d.begin().value();
+      const std::string f = field + "." + key;
+      using K = study::Distribution::Kind;
+      if (key == "relative") {
+        a.dist = {K::kRelative, number_in(p, f, 0.0, 1.0), 0.0};
+      } else if (key == "uniform" || key == "normal") {
+        if (!p.is_array() || p.size() != 2) throw ConfigError(f, key == "uniform" ? "expected [lo, hi]" : "expected [mean, std]");
+        const double x0 = number_in(p[0], f + "[0]", -1e300, 1e300);
+        const double x1 = number_in(p[1], f + "[1]", key == "uniform" ? x0 : 0.0, 1e300);
+        a.dist = {key == "uniform" ? K::kUniform : K::kNormal, x0, x1};
+      } else {
+        throw ConfigError(field + "." + key, "unknown distribution (allowed: relative, uniform, normal)");
+      }
+      s.axes_.push_back(std::move(a));
+    }
+  }
+  // Every point must be a valid experiment: report the first bad one before anything runs.
+  for (std::size_t k = 0; k < s.size_; ++k) s.experiment(k);
+  return s;
+}
+
+std::vector<std::string> Study::axes() const {
+  std::vector<std::string> out;
+  for (const auto& a : axes_) out.push_back(a.path);
+  return out;
+}
+
+json Study::point(std::size_t k) const {
+  json p = json::object();
+  if (kind_ == "grid") {
+    const auto idx = study::grid_index(k, sizes_);
+    for (std::size_t i = 0; i < axes_.size(); ++i) p[axes_[i].path] = axes_[i].values[idx[i]];
+  } else {
+    for (std::size_t i = 0; i < axes_.size(); ++i) {
+      const Axis& a = axes_[i];
+      const double x = study::draw(a.dist, a.base_value, seed_, k, i);
+      if (a.integer)
+        p[a.path] = static_cast<std::int64_t>(std::llround(std::max(0.0, x)));
+      else
+        p[a.path] = x;
+    }
+  }
+  return p;
+}
+
+json Study::config(std::size_t k) const {
+  json c = base_;
+  const json p = point(k);
+  for (const auto& a : axes_) set_path(c, a.path, p[a.path], axis_field(kind_ == "grid" ? "grid" : "vary", a.path));
+  return c;
+}
+
+ExperimentConfig Study::experiment(std::size_t k) const {
+  try {
+    return parse_experiment(config(k), limits_);
+  } catch (const ConfigError& e) {
+    const std::string msg = std::string(e.what()).substr(e.field().empty() ? 0 : e.field().size() + 2);
+    throw ConfigError(e.field(), "point " + std::to_string(k) + " " + show_point(point(k)) + ": " + msg);
+  }
+}
+
+}  // namespace pealab::json

@@ -1,0 +1,76 @@
+#pragma once
+// A study spec (a base experiment plus axes) <-> its points. Two forms:
+//   grid:        {"name", "base": EXPERIMENT, "grid": {PATH: [v, ...] | {"linspace": [a, b, n]}
+//                                                         | {"logspace": [a, b, n]}}}
+//   Monte-Carlo: {"name", "base", "samples": N, "seed": S,
+//                 "vary": {PATH: {"relative": r} | {"uniform": [lo, hi]} | {"normal": [mean, std]}}}
+// PATH is a dotted path into the experiment JSON ("reference.frequency", "backend.plant.k",
+// "controller.params.kp", "controller.type", "seed", "disturbances[0].amplitude"). A grid's points
+// are the product of its axes (axes in key order, the last fastest). Every point's config is
+// checked by the normal parse_experiment when the spec is parsed, so a bad point is reported
+// (naming the point and the path) before anything runs.
+#include <cstddef>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "experiment/experiment_config.hpp"
+#include "experiment/study.hpp"
+#include "json/experiment_json.hpp"
+
+namespace pealab::json {
+
+/// Most points one study may have (bounds the work one spec can ask for).
+inline constexpr std::size_t kMaxStudyPoints = 100'000;
+
+class Study {
+ public:
+  /// Validates the spec and every point's config. Throws ConfigError naming the axis and path.
+  static Study parse(const nlohmann::json& spec, const ParseLimits& limits = {});
+  static Study parse_text(const std::string& text, const ParseLimits& limits = {});
+
+  const std::string& name() const noexcept { return name_; }
+  /// "grid" or "monte_carlo".
+  const std::string& kind() const noexcept { return kind_; }
+  /// The spec as given (stored with the study, copied into shard files).
+  const nlohmann::json& spec() const noexcept { return spec_; }
+  /// Axis paths, in point order.
+  std::vector<std::string> axes() const;
+  std::size_t size() const noexcept { return size_; }
+  /// Runs whose traces a stored study keeps: the best and the worst `keep_traces` by `rank_by`.
+  int keep_traces() const noexcept { return keep_traces_; }
+  const std::string& rank_by() const noexcept { return rank_by_; }
+
+  /// {PATH: VALUE} of point k.
+  nlohmann::json point(std::size_t k) const;
+  /// The experiment JSON of point k (the base with the point's values set).
+  nlohmann::json config(std::size_t k) const;
+  /// parse_experiment(config(k)); a ConfigError names the point and the path.
+  ExperimentConfig experiment(std::size_t k) const;
+
+ private:
+  struct Axis {
+    std::string path;
+    std::vector<nlohmann::json> values;  // grid
+    study::Distribution dist;            // Monte-Carlo
+    double base_value = 0.0;             // Monte-Carlo relative: the base's value at path
+    bool integer = false;                // Monte-Carlo: the base's value is an integer (seed)
+  };
+  std::string name_, kind_;
+  nlohmann::json spec_, base_;
+  std::vector<Axis> axes_;
+  std::vector<std::size_t> sizes_;
+  std::size_t size_ = 0;
+  std::uint64_t seed_ = 1;
+  int keep_traces_ = 3;
+  std::string rank_by_ = "e_rms";
+  ParseLimits limits_;
+};
+
+/// Sets `value` at dotted `path` inside `doc` (objects are created where missing). Throws
+/// ConfigError(field_path, ...) when the path cannot be followed.
+void set_path(nlohmann::json& doc, const std::string& path, const nlohmann::json& value, const std::string& field_path);
+/// The value at `path`, or nullptr when absent.
+const nlohmann::json* find_path(const nlohmann::json& doc, const std::string& path);
+
+}  // namespace pealab::json

@@ -1,0 +1,48 @@
+#pragma once
+// Runs the points of a study on this machine's cores, metrics only: each point is one
+// Experiment whose metrics come from its preallocated recorder, which is dropped as soon as the
+// figures are taken (no trace is kept, nothing is written to a database).
+#include <atomic>
+#include <cstddef>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "json/study_json.hpp"
+
+namespace pealab::studies {
+
+/// One finished point.
+struct PointResult {
+  std::size_t index = 0;
+  nlohmann::json point;    ///< {PATH: VALUE}
+  std::string status;      ///< completed | diverged | stopped (cancelled)
+  nlohmann::json metrics;  ///< json::to_json(Metrics)
+  std::string reason;      ///< divergence reason, if any
+  std::int64_t steps = 0;
+};
+
+struct RunOptions {
+  unsigned threads = 0;  ///< 0: every hardware thread
+  /// Called after each point with the number done so far (from worker threads).
+  std::function<void(std::size_t done)> progress;
+  /// Set to stop: points not yet started end as `stopped` without running.
+  const std::atomic<bool>* cancel = nullptr;
+};
+
+/// Runs points [begin, end) of the study; results in point order, independent of thread timing.
+std::vector<PointResult> run_points(const json::Study& study, std::size_t begin, std::size_t end, const RunOptions& options = {});
+
+/// Runs one point (what every worker does).
+PointResult run_point(const json::Study& study, std::size_t k);
+
+/// {"index", "point", "status", "metrics"[, "reason"]}: one entry of a study's "runs".
+nlohmann::json to_json(const PointResult& r);
+/// Reads an entry back (shard result files); throws std::runtime_error naming what is missing.
+PointResult point_from_json(const nlohmann::json& j);
+
+/// FNV-1a 64 of the spec's canonical dump, as 16 hex digits: shards of one study carry it.
+std::string spec_digest(const nlohmann::json& spec);
+
+}  // namespace pealab::studies
