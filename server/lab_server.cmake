@@ -30,6 +30,8 @@ target_sources(pealab_server PRIVATE
   api/runs_routes.cpp
   api/suites_routes.cpp
   api/limits.cpp
+  api/studies_routes.cpp
+  studies/study_manager.cpp
   api/static_files.cpp
   api/trace_table.cpp
   realtime/realtime_loop.cpp

@@ -20,6 +20,10 @@
 #include "json/experiment_json.hpp"
 #include "runs/run_manager.hpp"
 
+namespace pealab::studies {
+class StudyManager;
+}
+
 namespace pealab::api {
 
 /// A refusal with its HTTP status and (maybe) the JSON path at fault.
@@ -57,6 +61,9 @@ struct ApiOptions {
   std::int64_t detail_events = 100;
   /// param/warning events stored per run (RunStore::Options::max_events), for /api/limits.
   std::int64_t max_events = 1000;
+  /// The database file the RunStore opened: /api/studies keeps its studies there (no studies
+  /// routes when empty).
+  std::string db_path;
 };
 
 class Api {
@@ -152,6 +159,7 @@ class Api {
   http::Router router_;
   std::string openapi_text_;
   std::vector<std::string> hosts_;
+  std::shared_ptr<studies::StudyManager> studies_;  ///< /api/studies (api/studies_routes.cpp)
   mutable std::atomic<int> large_responses_{0};  ///< large trace/compare answers being built  ///< accepted Host names (lower case, no port, IPv6 in [])
 };
 

@@ -287,6 +287,7 @@ int serve(const ServeOptions& o) {
     ao.limits.max_work = o.max_work;
     ao.max_realtime_s = o.max_realtime_s;
     ao.max_events = o.max_events;
+    ao.db_path = o.db;
     api::Api api(store, manager, ao);
     manager.set_on_stored([&store](std::int64_t id) { api::cache_suite_if_complete(store, id); });
 

@@ -303,8 +303,21 @@ void RunManager::worker_loop() {
     std::shared_ptr<LiveRun> run;
     {
       std::unique_lock lock(mutex_);
-      cv_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+      cv_.wait(lock, [&] { return stopping_ || !queue_.empty() || !tasks_.empty(); });
       if (stopping_) return;  // shutdown() takes care of what is still queued
+      if (queue_.empty()) {  // a study point: no LiveRun, no trace, stored by its owner
+        auto task = std::move(tasks_.front());
+        tasks_.pop_front();
+        ++running_;
+        lock.unlock();
+        try {
+          task();
+        } catch (...) {  // the task's owner records its own failures
+        }
+        lock.lock();
+        --running_;
+        continue;
+      }
       run = std::move(queue_.front());
       queue_.pop_front();
       ++running_;
@@ -497,6 +510,16 @@ void RunManager::execute(const std::shared_ptr<LiveRun>& run_ptr) {
   for (auto& c : pending) c.done({409, {{"error", "the run ended before the change was applied"}}});
 }
 
+bool RunManager::post_task(std::function<void()> task) {
+  {
+    std::lock_guard lock(mutex_);
+    if (stopping_) return false;
+    tasks_.push_back(std::move(task));
+  }
+  cv_.notify_one();
+  return true;
+}
+
 void RunManager::shutdown(const std::string& reason) {
   std::deque<std::shared_ptr<LiveRun>> queued;
   std::vector<std::shared_ptr<LiveRun>> running;
@@ -505,6 +528,7 @@ void RunManager::shutdown(const std::string& reason) {
     if (stopping_ && workers_.empty()) return;
     stopping_ = true;
     queued.swap(queue_);
+    tasks_.clear();
     for (auto& [id, run] : active_)
       if (std::find(queued.begin(), queued.end(), run) == queued.end()) running.push_back(run);
     for (auto& r : queued) active_.erase(r->id());

@@ -90,6 +90,10 @@ class RunManager {
   /// Called on the writer thread after a run's result is stored (e.g. to evaluate and cache a
   /// suite when its last run finished).
   void set_on_stored(std::function<void(std::int64_t run_id)> hook);
+  /// Studies: runs `task` on a worker between runs (stored runs go first). Tasks are short (one
+  /// metrics-only study point each); ones still queued at shutdown are dropped, their owner marks
+  /// its study interrupted. False when the server is shutting down.
+  bool post_task(std::function<void()> task);
 
  private:
   void worker_loop();
@@ -108,6 +112,7 @@ class RunManager {
   mutable std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<std::shared_ptr<LiveRun>> queue_;
+  std::deque<std::function<void()>> tasks_;  // study points (see post_task)
   std::map<std::int64_t, std::shared_ptr<LiveRun>> active_;  // queued and running
   std::size_t reserved_ = 0;  // queue slots taken by submits still writing their row
   std::size_t running_ = 0;

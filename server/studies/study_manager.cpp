@@ -1,0 +1,183 @@
+#include "studies/study_manager.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "studies/study_db.hpp"
+#include "studies/study_runner.hpp"
+
+namespace pealab::studies {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+struct StudyManager::Active {
+  std::int64_t id = 0;
+  std::shared_ptr<const pealab::json::Study> study;
+  std::atomic<bool> cancel{false};
+  std::atomic<std::size_t> done{0};
+  Clock::time_point started = Clock::now();
+  std::mutex mutex;
+  std::vector<std::pair<std::size_t, double>> ranked;  // (index, rank metric) of completed points
+  std::map<std::size_t, std::int64_t> run_ids;         // point -> stored run
+};
+
+StudyManager::StudyManager(db::RunStore& store, runs::RunManager& runs, const std::string& db_path, Options options)
+    : store_(store), runs_(runs), studies_(std::make_shared<db::StudyStore>(db_path)), options_(options) {
+  studies_->mark_interrupted();
+}
+
+StudyManager::~StudyManager() {
+  {
+    std::unique_lock life(life_->mutex);  // waits for the tasks running now
+    life_->alive = false;
+  }
+  std::lock_guard lock(mutex_);
+  for (auto& [id, a] : active_) {
+    a->cancel = true;
+    try {
+      studies_->finish_study(id, "interrupted");
+    } catch (...) {
+    }
+  }
+}
+
+std::int64_t StudyManager::submit(std::shared_ptr<const pealab::json::Study> study) {
+  {
+    std::lock_guard lock(mutex_);
+    if (active_.size() >= options_.max_active)
+      throw runs::QueueFull(std::to_string(active_.size()) + " studies are running (at most " +
+                            std::to_string(options_.max_active) + "); try later or stop one");
+  }
+  auto a = std::make_shared<Active>();
+  a->study = study;
+  a->id = studies_->create_study(study->name(), study->kind(), study->spec().dump(), spec_digest(study->spec()),
+                                 static_cast<std::int64_t>(study->size()), "server");
+  {
+    std::lock_guard lock(mutex_);
+    active_[a->id] = a;
+  }
+  // Tasks hold only what outlives them: the Active state, the stores and the run manager.
+  db::RunStore* store = &store_;
+  auto studies = studies_;
+  for (std::size_t k = 0; k < study->size(); ++k) {
+    const bool queued = runs_.post_task([this, life = life_, a, k, store, studies] {
+      std::shared_lock alive(life->mutex);
+      if (!life->alive) return;
+      if (!a->cancel.load()) {
+        try {
+          const PointResult r = run_point(*a->study, k);
+          const ExperimentConfig cfg = a->study->experiment(k);
+          const std::int64_t run_id = store->create_run(new_run(*a->study, k, cfg));
+          studies->attach_run(a->id, run_id, static_cast<std::int64_t>(k), r.point.dump());
+          store->save_result(run_id, metrics_result(r));
+          std::lock_guard lock(a->mutex);
+          a->run_ids[k] = run_id;
+          const json& m = r.metrics;
+          const std::string& key = a->study->rank_by();
+          if (r.status == "completed" && m.is_object() && m[key].is_number()) a->ranked.emplace_back(k, m[key].get<double>());
+        } catch (...) {
+          // A point that cannot be stored is left out; the study still finishes.
+        }
+      }
+      if (a->done.fetch_add(1) + 1 == a->study->size()) finish(a);
+    });
+    if (!queued) {
+      a->cancel = true;
+      studies_->finish_study(a->id, "interrupted");
+      break;
+    }
+  }
+  return a->id;
+}
+
+void StudyManager::finish(const std::shared_ptr<Active>& a) {
+  const bool stopped = a->cancel.load();
+  if (!stopped && a->study->keep_traces() > 0) {
+    // Keep traces of the best and worst few: run them again as ordinary (traced) runs.
+    std::vector<std::pair<std::size_t, double>> ranked;
+    {
+      std::lock_guard lock(a->mutex);
+      ranked = a->ranked;
+    }
+    std::sort(ranked.begin(), ranked.end(), [](auto& x, auto& y) { return x.second < y.second || (x.second == y.second && x.first < y.first); });
+    std::vector<std::size_t> keep;
+    const std::size_t n = std::min<std::size_t>(ranked.size(), static_cast<std::size_t>(a->study->keep_traces()));
+    for (std::size_t i = 0; i < n; ++i) keep.push_back(ranked[i].first);
+    for (std::size_t i = 0; i < n; ++i) keep.push_back(ranked[ranked.size() - 1 - i].first);
+    std::sort(keep.begin(), keep.end());
+    keep.erase(std::unique(keep.begin(), keep.end()), keep.end());
+    for (std::size_t k : keep) {
+      try {
+        rerun_point(a->id, *a->study, static_cast<std::int64_t>(k));
+      } catch (...) {
+        break;  // the run queue is full: the remaining ones stay metrics only
+      }
+    }
+  }
+  studies_->finish_study(a->id, stopped ? "stopped" : "completed");
+  std::lock_guard lock(mutex_);
+  active_.erase(a->id);
+}
+
+StudyManager::StopOutcome StudyManager::stop(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  if (auto it = active_.find(id); it != active_.end()) {
+    it->second->cancel = true;
+    return StopOutcome::kStopping;
+  }
+  return studies_->get_study(id) ? StopOutcome::kAlreadyEnded : StopOutcome::kNotFound;
+}
+
+json StudyManager::get(std::int64_t id) {
+  json j = study_json(*studies_, id);
+  if (j.is_null()) return j;
+  std::shared_ptr<Active> a;
+  {
+    std::lock_guard lock(mutex_);
+    if (auto it = active_.find(id); it != active_.end()) a = it->second;
+  }
+  if (a) {
+    const double done = static_cast<double>(a->done.load());
+    const double n = static_cast<double>(a->study->size());
+    const double elapsed = std::chrono::duration<double>(Clock::now() - a->started).count();
+    j["progress"] = n > 0 ? done / n : 1.0;
+    j["done"] = a->done.load();
+    j["elapsed_s"] = elapsed;
+    j["eta_s"] = done > 0 ? json(elapsed * (n - done) / done) : json(nullptr);
+    if (a->cancel.load() && j["status"] == "running") j["status"] = "stopping";
+  } else {
+    j["done"] = j["runs"].size();
+    j["eta_s"] = 0.0;
+  }
+  return j;
+}
+
+json StudyManager::list() {
+  json out = json::array();
+  for (const auto& s : studies_->list_studies(100))
+    out.push_back({{"id", s.id}, {"name", s.name}, {"kind", s.kind}, {"status", s.status}, {"points", s.points},
+                   {"created_at", s.created_at}, {"source", s.source}});
+  return out;
+}
+
+std::optional<std::int64_t> StudyManager::rerun(std::int64_t id, std::int64_t index) {
+  const auto row = studies_->get_study(id);
+  if (!row || index < 0 || index >= row->points) return std::nullopt;
+  const auto study = pealab::json::Study::parse(json::parse(row->spec_json));
+  return rerun_point(id, study, index);
+}
+
+std::int64_t StudyManager::rerun_point(std::int64_t id, const pealab::json::Study& study, std::int64_t index) {
+  const ExperimentConfig cfg = study.experiment(static_cast<std::size_t>(index));
+  std::optional<std::int64_t> old;
+  for (const auto& r : studies_->study_runs(id))
+    if (r.index == index) old = r.run_id;
+  const std::int64_t run_id = runs_.submit(cfg, runs::Pace::kFast);
+  studies_->attach_run(id, run_id, index, study.point(static_cast<std::size_t>(index)).dump());
+  // The metrics-only row gives its place to the traced one (same config, same figures).
+  if (old) store_.remove_run(*old);
+  return run_id;
+}
+
+}  // namespace pealab::studies
