@@ -1,6 +1,7 @@
 # core: pure C++ (signals, plant, control, backend, experiment). Links Eigen only.
 add_library(pealab_core STATIC
   signal/reference.cpp
+  signal/frf.cpp
   plant/bouc_wen_hysteresis.cpp
   plant/pea_stage.cpp
   backend/simulated_stage.cpp

@@ -15,7 +15,7 @@ CREATE TABLE suites (
 CREATE TABLE studies (
   id          INTEGER PRIMARY KEY AUTOINCREMENT,
   name        TEXT    NOT NULL,
-  kind        TEXT    NOT NULL CHECK (kind IN ('grid', 'monte_carlo')),
+  kind        TEXT    NOT NULL CHECK (kind IN ('grid', 'monte_carlo', 'grid_monte_carlo')),
   spec        TEXT    NOT NULL,               -- the study spec JSON as given
   digest      TEXT    NOT NULL,               -- FNV-1a 64 of the spec (shards carry it)
   points      INTEGER NOT NULL,

@@ -156,11 +156,13 @@ Study Study::parse(const json& spec, const ParseLimits& limits) {
   }
 
   const bool has_grid = spec.contains("grid"), has_vary = spec.contains("vary");
-  if (has_grid == has_vary) throw ConfigError(has_grid ? "vary" : "grid", "a study has either \"grid\" or \"vary\" (Monte-Carlo), exactly one");
-  if (has_grid) {
-    s.kind_ = "grid";
+  if (!has_grid && !has_vary) throw ConfigError("grid", "a study needs \"grid\" (a sweep) or \"vary\" (Monte-Carlo), or both");
+  if (!has_vary)
     for (const char* k : {"samples", "seed"})
       if (spec.contains(k)) throw ConfigError(k, "only for Monte-Carlo studies (with \"vary\")");
+  std::size_t grid_points = 1;
+  if (has_grid) {
+    s.kind_ = "grid";
     const json& g = spec["grid"];
     if (!g.is_object() || g.empty()) throw ConfigError("grid", "expected an object {PATH: values} with at least one axis");
     for (auto it = g.begin(); it != g.end(); ++it) {
@@ -185,22 +187,33 @@ Study Study::parse(const json& spec, const ParseLimits& limits) {
         const double hi = number_in(r[1], f + "[1]", log ? -300 : -1e300, log ? 300 : 1e300);
         if (!r[2].is_number_integer()) throw ConfigError(f + "[2]", "n: expected an integer in [1, 100000]");
         const double n = number_in(r[2], f + "[2]", 1, static_cast<double>(kMaxStudyPoints));
-        for (double x : log ? study::logspace(lo, hi, static_cast<std::size_t>(n)) : study::linspace(lo, hi, static_cast<std::size_t>(n)))
-          a.values.emplace_back(x);
+        const auto xs = log ? study::logspace(lo, hi, static_cast<std::size_t>(n)) : study::linspace(lo, hi, static_cast<std::size_t>(n));
+        // Integer ends whose values all fall on integers give integers (a seed axis: [1, 100, 100]).
+        bool ints = !log && r[0].is_number_integer() && r[1].is_number_integer();
+        for (double x : xs) ints = ints && x == std::floor(x) && std::abs(x) < 9e15;
+        for (double x : xs) ints ? a.values.emplace_back(static_cast<std::int64_t>(x)) : a.values.emplace_back(x);
       } else {
         throw ConfigError(field, "expected a list of values, {\"linspace\": [a, b, n]} or {\"logspace\": [a, b, n]}");
       }
       s.sizes_.push_back(a.values.size());
       s.axes_.push_back(std::move(a));
     }
-    s.size_ = study::grid_size(s.sizes_);
+    grid_points = study::grid_size(s.sizes_);
+    s.size_ = grid_points;
     if (s.size_ > kMaxStudyPoints)
       throw ConfigError("grid", "the product of the axes has more than 100000 points; split the study");
-  } else {
-    s.kind_ = "monte_carlo";
+    s.grid_axes_ = s.axes_.size();
+  }
+  if (has_vary) {
+    // With a grid too, every grid point gets the same cloud of samples (sample index fastest), so
+    // the grid's rows (e.g. controllers) are compared on the very same perturbed stages.
+    s.kind_ = has_grid ? "grid_monte_carlo" : "monte_carlo";
     auto n = spec.find("samples");
     if (n == spec.end() || !n->is_number_integer()) throw ConfigError("samples", "expected an integer in [1, 100000]");
-    s.size_ = static_cast<std::size_t>(number_in(*n, "samples", 1, static_cast<double>(kMaxStudyPoints)));
+    s.samples_ = static_cast<std::size_t>(number_in(*n, "samples", 1, static_cast<double>(kMaxStudyPoints)));
+    if (s.samples_ * grid_points > kMaxStudyPoints)
+      throw ConfigError("samples", "grid points x samples exceeds 100000; split the study");
+    s.size_ = s.samples_ * grid_points;
     if (auto sd = spec.find("seed"); sd != spec.end()) {
       if (!sd->is_number_integer() || sd->get<double>() < 0 || sd->get<double>() > 9007199254740991.0)
         throw ConfigError("seed", "expected an integer in [0, 9007199254740991]");
@@ -253,13 +266,15 @@ std::vector<std::string> Study::axes() const {
 
 json Study::point(std::size_t k) const {
   json p = json::object();
-  if (kind_ == "grid") {
-    const auto idx = study::grid_index(k, sizes_);
-    for (std::size_t i = 0; i < axes_.size(); ++i) p[axes_[i].path] = axes_[i].values[idx[i]];
-  } else {
-    for (std::size_t i = 0; i < axes_.size(); ++i) {
+  const std::size_t sample = samples_ ? k % samples_ : 0, g = samples_ ? k / samples_ : k;
+  if (grid_axes_ > 0) {
+    const auto idx = study::grid_index(g, sizes_);
+    for (std::size_t i = 0; i < grid_axes_; ++i) p[axes_[i].path] = axes_[i].values[idx[i]];
+  }
+  if (samples_) {
+    for (std::size_t i = grid_axes_; i < axes_.size(); ++i) {
       const Axis& a = axes_[i];
-      const double x = study::draw(a.dist, a.base_value, seed_, k, i);
+      const double x = study::draw(a.dist, a.base_value, seed_, sample, i - grid_axes_);
       if (a.integer)
         p[a.path] = static_cast<std::int64_t>(std::llround(std::max(0.0, x)));
       else
@@ -272,7 +287,8 @@ json Study::point(std::size_t k) const {
 json Study::config(std::size_t k) const {
   json c = base_;
   const json p = point(k);
-  for (const auto& a : axes_) set_path(c, a.path, p[a.path], axis_field(kind_ == "grid" ? "grid" : "vary", a.path));
+  for (std::size_t i = 0; i < axes_.size(); ++i)
+    set_path(c, axes_[i].path, p[axes_[i].path], axis_field(i < grid_axes_ ? "grid" : "vary", axes_[i].path));
   return c;
 }
 

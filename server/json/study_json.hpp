@@ -6,7 +6,8 @@
 //                 "vary": {PATH: {"relative": r} | {"uniform": [lo, hi]} | {"normal": [mean, std]}}}
 // PATH is a dotted path into the experiment JSON ("reference.frequency", "backend.plant.k",
 // "controller.params.kp", "controller.type", "seed", "disturbances[0].amplitude"). A grid's points
-// are the product of its axes (axes in key order, the last fastest). Every point's config is
+// are the product of its axes (axes in key order, the last fastest). Both together: each grid
+// point gets the same N samples (the sample index varies fastest). Every point's config is
 // checked by the normal parse_experiment when the spec is parsed, so a bad point is reported
 // (naming the point and the path) before anything runs.
 #include <cstddef>
@@ -30,7 +31,7 @@ class Study {
   static Study parse_text(const std::string& text, const ParseLimits& limits = {});
 
   const std::string& name() const noexcept { return name_; }
-  /// "grid" or "monte_carlo".
+  /// "grid", "monte_carlo", or "grid_monte_carlo" (both: every grid point gets the same samples).
   const std::string& kind() const noexcept { return kind_; }
   /// The spec as given (stored with the study, copied into shard files).
   const nlohmann::json& spec() const noexcept { return spec_; }
@@ -61,6 +62,8 @@ class Study {
   std::vector<Axis> axes_;
   std::vector<std::size_t> sizes_;
   std::size_t size_ = 0;
+  std::size_t grid_axes_ = 0;  // axes_[0, grid_axes_) are the grid's, the rest are varied
+  std::size_t samples_ = 0;    // Monte-Carlo samples per grid point (0: no vary)
   std::uint64_t seed_ = 1;
   int keep_traces_ = 3;
   std::string rank_by_ = "e_rms";

@@ -81,7 +81,7 @@ json study_json(db::StudyStore& studies, std::int64_t id) {
     runs.push_back(std::move(e));
   }
   return {{"id", row->id}, {"name", row->name}, {"kind", row->kind}, {"status", row->status},
-          {"points", row->points}, {"axes", axes}, {"created_at", row->created_at}, {"source", row->source},
+          {"points", row->points}, {"axes", axes}, {"created_at", row->created_at}, {"source", row->source}, {"spec", spec},
           {"progress", row->points ? static_cast<double>(done) / static_cast<double>(row->points) : 1.0},
           {"runs", std::move(runs)}};
 }

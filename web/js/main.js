@@ -8,6 +8,7 @@ const views = {
   runs: () => import('./views/runs.js'),
   compare: () => import('./views/compare.js'),
   suite: () => import('./views/suite.js'),
+  study: () => import('./views/study.js'),
 };
 
 const main = document.getElementById('view');

@@ -101,6 +101,16 @@ class StudyCommand(unittest.TestCase):
         self.assertLess(min(amps), 1.9)
         self.assertGreater(max(amps), 2.1)
 
+    def test_grid_with_vary_gives_every_grid_point_the_same_cloud(self):
+        spec = {"base": BASE, "samples": 4, "seed": 9, "grid": {"controller.type": ["pid_dob", "asmc"]},
+                "vary": {"backend.plant.k": {"relative": 0.2}}}
+        out = self.study(spec)
+        self.assertEqual(out["kind"], "grid_monte_carlo")
+        self.assertEqual(len(out["runs"]), 8)
+        ks = [r["point"]["backend.plant.k"] for r in out["runs"]]
+        self.assertEqual(ks[:4], ks[4:])  # the same perturbed stages for both controllers
+        self.assertEqual([r["point"]["controller.type"] for r in out["runs"]], ["asmc"] * 4 + ["pid_dob"] * 4)
+
     def test_bad_specs_name_the_axis_and_path(self):
         cases = [
             ({"base": BASE, "grid": {"reference.frequency": [1, 20000]}},
@@ -113,7 +123,8 @@ class StudyCommand(unittest.TestCase):
              ['vary["backend.plant.k"].gauss', "unknown distribution"]),
             ({"base": BASE, "samples": 3, "vary": {"controller.type": {"relative": 0.1}}},
              ['vary["controller.type"]', "not a numeric field"]),
-            ({"base": BASE, "grid": {"a": [1]}, "vary": {}}, ["exactly one"]),
+            ({"base": BASE, "grid": {"seed": [1]}, "vary": {}}, ["vary", "at least one"]),
+            ({"base": BASE}, ["grid", "vary"]),
             ({"base": {"duration": -1}, "grid": {"seed": [1]}}, ["base.duration"]),
             ({"base": BASE, "grid": {"reference.frequency": {"linspace": [1, 2, 1000]},
                                      "seed": {"linspace": [0, 1, 1000]}}}, ["grid", "100000"]),

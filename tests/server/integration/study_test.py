@@ -1,0 +1,99 @@
+"""Studies through the real server: POST /api/studies runs the points on the worker pool, stored as
+one group (metrics only, traces kept for the best and worst few); GET lists status, progress and the
+same runs as `pealab study --json`; stop ends a study early; bad specs are 400s naming the path."""
+import json
+import subprocess
+import tempfile
+import os
+import time
+import unittest
+
+import harness
+
+BASE = {"duration": 0.4, "settle": 0.1, "reference": {"type": "sine", "amplitude": 2.0, "frequency": 1.0, "offset": 5.0},
+        "controller": {"type": "pid_dob", "params": {}}}
+SPEC = {"name": "it grid", "base": BASE, "keep_traces": 1,
+        "grid": {"reference.frequency": [1.0, 5.0, 20.0], "controller.type": ["pid_dob", "asmc"]}}
+
+
+def wait_done(s, sid, timeout=90):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        st, got = s.get(f"/api/studies/{sid}")
+        assert st == 200, got
+        if got["status"] not in ("running", "stopping"):
+            return got
+        assert 0.0 <= got["progress"] <= 1.0
+        time.sleep(0.1)
+    raise AssertionError("study did not finish")
+
+
+class StudyTest(unittest.TestCase):
+    def test_study_runs_as_a_stored_group_equal_to_the_cli(self):
+        with harness.Server(workers=2) as s:
+            st, r = s.post("/api/studies", {"base": BASE, "grid": {"reference.frequency": [1, 20000]}})
+            self.assertEqual(st, 400, r)
+            self.assertEqual(r["field"], "reference.frequency")
+            self.assertIn("point 1", r["error"])
+            st, r = s.post("/api/studies", {"base": BASE, "grid": {"reference.frequency": {"logspace": [0, 1]}}})
+            self.assertEqual(st, 400, r)
+            self.assertIn('grid["reference.frequency"].logspace', r["field"])
+            self.assertEqual(s.get("/api/studies/999")[0], 404)
+
+            st, created = s.post("/api/studies", SPEC)
+            self.assertEqual(st, 201, created)
+            self.assertEqual(created["points"], 6)
+            got = wait_done(s, created["id"])
+            self.assertEqual(got["status"], "completed")
+            self.assertEqual(got["progress"], 1.0)
+            self.assertEqual(len(got["runs"]), 6)
+            # The same runs list as the CLI, point for point and bit for bit.
+            with tempfile.TemporaryDirectory() as d:
+                p = os.path.join(d, "spec.json")
+                with open(p, "w") as f:
+                    json.dump(SPEC, f)
+                cli = json.loads(subprocess.run([harness.PEALAB, "study", p, "--json"], capture_output=True, text=True,
+                                                check=True).stdout)
+            strip = lambda runs: [{k: e[k] for k in ("index", "point", "status", "metrics")} for e in runs]
+            # Traced re-runs of the best and worst point are queued at the end: wait for them.
+            deadline = time.time() + 60
+            while time.time() < deadline and any(e["status"] in ("queued", "running") for e in got["runs"]):
+                time.sleep(0.1)
+                got = s.get(f"/api/studies/{created['id']}")[1]
+            self.assertEqual(json.dumps(strip(got["runs"])), json.dumps(strip(cli["runs"])))
+            traced = [e for e in got["runs"] if e["trace"]]
+            self.assertEqual(len(traced), 2, got["runs"])  # best and worst (keep_traces 1)
+            by_rms = sorted(got["runs"], key=lambda e: e["metrics"]["e_rms"])
+            self.assertEqual({e["index"] for e in traced}, {by_rms[0]["index"], by_rms[-1]["index"]})
+            # Each point links to an ordinary run; traced ones have channels.
+            st, run = s.get(f"/api/runs/{traced[0]['run_id']}")
+            self.assertEqual(st, 200, run)
+            st, tr = s.get(f"/api/runs/{traced[0]['run_id']}/trace?channels=t,x")
+            self.assertEqual(st, 200, tr)
+            # Any other point can be re-run with its trace.
+            other = next(e for e in got["runs"] if not e["trace"])
+            st, rr = s.post(f"/api/studies/{created['id']}/runs/{other['index']}/rerun", {})
+            self.assertEqual(st, 202, rr)
+            st, r = s.post(f"/api/studies/{created['id']}/runs/99/rerun", {})
+            self.assertEqual(st, 404)
+            st, r = s.post(f"/api/studies/{created['id']}/stop", {})
+            self.assertEqual(st, 409)
+            st, lst = s.get("/api/studies")
+            self.assertEqual(lst["studies"][0]["id"], created["id"])
+
+    def test_stop_skips_the_points_not_started(self):
+        with harness.Server(workers=1) as s:
+            spec = {"name": "long", "base": dict(BASE, duration=2.0), "keep_traces": 0,
+                    "grid": {"seed": {"linspace": [1, 200, 200]}}}
+            st, created = s.post("/api/studies", spec)
+            self.assertEqual(st, 201, created)
+            time.sleep(0.3)
+            st, r = s.post(f"/api/studies/{created['id']}/stop", {})
+            self.assertEqual(st, 202, r)
+            got = wait_done(s, created["id"])
+            self.assertEqual(got["status"], "stopped")
+            self.assertLess(len(got["runs"]), 200)
+
+
+if __name__ == "__main__":
+    unittest.main()
