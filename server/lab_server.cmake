@@ -31,6 +31,7 @@ target_sources(pealab_server PRIVATE
   api/suites_routes.cpp
   api/limits.cpp
   api/studies_routes.cpp
+  api/frf_route.cpp
   studies/study_manager.cpp
   api/static_files.cpp
   api/trace_table.cpp

@@ -1,5 +1,6 @@
 #include "api/api.hpp"
 #include "api/studies_routes.hpp"
+#include "api/frf_route.hpp"
 
 #include <boost/version.hpp>
 #include <sqlite3.h>
@@ -186,6 +187,7 @@ Api::Api(db::RunStore& store, runs::RunManager& runs, ApiOptions options)
   r.add("GET", "/api/suites/{id}", sync([this](const Request&, const http::PathParams& p) {
           return get_suite(parse_id(p.at("id"), "suite"));
         }));
+  add_frf_route(r, *this);
   if (!options_.db_path.empty()) {
     studies_ = std::make_shared<studies::StudyManager>(store_, runs_, options_.db_path, studies::StudyManager::Options{});
     add_study_routes(r, *studies_, options_.limits);

@@ -88,7 +88,8 @@ TEST(Frf, ClosedLoopOfTheLinearStageUnderPidDobMatchesTheAnalyticResponse) {
     const cd l = (kp + ki / s) * gn * std::exp(-s * (c.dt / 2.0));
     const cd tf = l / (1.0 + l);
     EXPECT_NEAR(r.mag_db[i], 20.0 * std::log10(std::abs(tf)), 1.0) << r.f[i] << " Hz";
-    EXPECT_NEAR(r.phase_deg[i], std::arg(tf) * 180.0 / std::numbers::pi, 5.0) << r.f[i] << " Hz";
+    const double dphi = std::remainder(r.phase_deg[i] - std::arg(tf) * 180.0 / std::numbers::pi, 360.0);
+    EXPECT_NEAR(dphi, 0.0, 5.0) << r.f[i] << " Hz";
     ++checked;
   }
   EXPECT_GE(checked, 25);  // every tone (30 of them) but a few

@@ -109,7 +109,7 @@ class StudyCommand(unittest.TestCase):
         self.assertEqual(len(out["runs"]), 8)
         ks = [r["point"]["backend.plant.k"] for r in out["runs"]]
         self.assertEqual(ks[:4], ks[4:])  # the same perturbed stages for both controllers
-        self.assertEqual([r["point"]["controller.type"] for r in out["runs"]], ["asmc"] * 4 + ["pid_dob"] * 4)
+        self.assertEqual([r["point"]["controller.type"] for r in out["runs"]], ["pid_dob"] * 4 + ["asmc"] * 4)  # list order
 
     def test_bad_specs_name_the_axis_and_path(self):
         cases = [
@@ -123,7 +123,7 @@ class StudyCommand(unittest.TestCase):
              ['vary["backend.plant.k"].gauss', "unknown distribution"]),
             ({"base": BASE, "samples": 3, "vary": {"controller.type": {"relative": 0.1}}},
              ['vary["controller.type"]', "not a numeric field"]),
-            ({"base": BASE, "grid": {"seed": [1]}, "vary": {}}, ["vary", "at least one"]),
+            ({"base": BASE, "grid": {"seed": [1]}, "samples": 3, "vary": {}}, ["vary", "at least one"]),
             ({"base": BASE}, ["grid", "vary"]),
             ({"base": {"duration": -1}, "grid": {"seed": [1]}}, ["base.duration"]),
             ({"base": BASE, "grid": {"reference.frequency": {"linspace": [1, 2, 1000]},
