@@ -82,6 +82,10 @@ TEST(Frf, ClosedLoopOfTheLinearStageUnderPidDobMatchesTheAnalyticResponse) {
   const double kp = cp[PidDob::kKp], ki = cp[PidDob::kKi];
   int checked = 0;
   for (std::size_t i = 0; i < r.f.size(); ++i) {
+    // Only the excited bins: a Hann window leaks each tone into its neighbours, where H1 then
+    // repeats the tone's response rather than measuring its own frequency.
+    const double bin = r.f[i] * seg / fs;
+    if (std::abs(bin - std::round(bin)) > 1e-9 || static_cast<long>(std::round(bin)) % 2 == 0) continue;
     if (r.coherence[i] < 0.99) continue;
     const cd s(0.0, 2.0 * std::numbers::pi * r.f[i]);
     const cd gn = p[PeaStage::kA] / (p[PeaStage::kM] * s * s + p[PeaStage::kB] * s + p[PeaStage::kK]);
@@ -92,5 +96,7 @@ TEST(Frf, ClosedLoopOfTheLinearStageUnderPidDobMatchesTheAnalyticResponse) {
     EXPECT_NEAR(dphi, 0.0, 5.0) << r.f[i] << " Hz";
     ++checked;
   }
+  // Measured here: within 0.15 dB and 1.3 degrees from 1.2 to 72 Hz (the loop's resonance near
+  // 28 Hz included).
   EXPECT_GE(checked, 25);  // every tone (30 of them) but a few
 }

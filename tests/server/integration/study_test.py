@@ -95,5 +95,32 @@ class StudyTest(unittest.TestCase):
             self.assertLess(len(got["runs"]), 200)
 
 
+class FrfTest(unittest.TestCase):
+    def test_frequency_response_of_a_multisine_run(self):
+        with harness.Server(workers=1) as s:
+            tones = [{"amplitude": 0.05, "frequency": 5000.0 * m / 4096} for m in range(1, 40, 2)]
+            cfg = {"duration": 4.0, "settle": 0.5, "reference": {"type": "multisine", "offset": 5.0, "tones": tones},
+                   "controller": {"type": "pid_dob", "params": {}}}
+            st, run = s.post("/api/runs", cfg)
+            self.assertEqual(st, 201, run)
+            deadline = time.time() + 60
+            while time.time() < deadline and s.get(f"/api/runs/{run['id']}")[1]["status"] in ("queued", "running"):
+                time.sleep(0.1)
+            st, r = s.get(f"/api/runs/{run['id']}/frf?input=xd&output=x&from=0.5")
+            self.assertEqual(st, 200, r)
+            for k in ("f", "mag_db", "phase_deg", "coherence"):
+                self.assertEqual(len(r[k]), len(r["f"]))
+            self.assertGreater(len(r["f"]), 100)
+            # At the first tone (1.22 Hz) the loop tracks: |T| ~ 0 dB, coherence ~ 1.
+            i = min(range(len(r["f"])), key=lambda j: abs(r["f"][j] - 5000.0 / 4096))
+            self.assertAlmostEqual(r["mag_db"][i], 0.0, delta=1.0)
+            self.assertGreater(r["coherence"][i], 0.99)
+            st, e = s.get(f"/api/runs/{run['id']}/frf?input=nope&output=x")
+            self.assertEqual((st, e.get("field")), (400, "input"))
+            st, e = s.get(f"/api/runs/{run['id']}/frf?segment=100")
+            self.assertEqual((st, e.get("field")), (400, "segment"))
+            self.assertEqual(s.get("/api/runs/999/frf")[0], 404)
+
+
 if __name__ == "__main__":
     unittest.main()
