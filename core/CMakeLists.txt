@@ -6,6 +6,7 @@ file(GLOB PEALAB_CONTROL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/c
 add_library(pealab_core_static STATIC
   common/param_schema.cpp
   signal/reference.cpp
+  signal/frf.cpp
   plant/bouc_wen_hysteresis.cpp
   plant/pea_stage.cpp
   backend/simulated_stage.cpp
@@ -17,6 +18,7 @@ add_library(pealab_core_static STATIC
   experiment/config_warnings.cpp
   experiment/paper_suite.cpp
   experiment/tuning.cpp
+  experiment/study.cpp
 )
 target_include_directories(pealab_core_static PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>

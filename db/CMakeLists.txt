@@ -21,6 +21,7 @@ add_library(pealab_db STATIC
   trace_codec.cpp
   db_files.cpp
   run_store_workflow.cpp
+  study_store.cpp
   ${PEALAB_EMBEDDED_SQL}
 )
 target_include_directories(pealab_db PUBLIC ${PROJECT_SOURCE_DIR})

@@ -128,6 +128,11 @@ class RunManager {
   /// `estop` event on each affected run and in the registry's list.
   nlohmann::json estop(const std::string& source);
 
+  /// Studies: runs `task` on a worker between runs (stored runs go first). Tasks are short (one
+  /// metrics-only study point each); ones still queued at shutdown are dropped, their owner marks
+  /// its study interrupted. False when the server is shutting down.
+  bool post_task(std::function<void()> task);
+
  private:
   void worker_loop();
   void execute(const std::shared_ptr<LiveRun>& run);
@@ -149,6 +154,7 @@ class RunManager {
   mutable std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<std::shared_ptr<LiveRun>> queue_;
+  std::deque<std::function<void()>> tasks_;  // study points (see post_task)
   std::map<std::int64_t, std::shared_ptr<LiveRun>> active_;  // queued and running
   std::size_t reserved_ = 0;  // queue slots taken by submits still writing their row
   std::size_t running_ = 0;
