@@ -70,10 +70,8 @@ int run(const RunOptions& o) {
   Experiment& exp = *built;
   exp.run();
   const char* fault = exp.controller().fault();
-  nlohmann::json metrics = json::to_json(exp.metrics());
-  // The same diagnostics the server stores with a run (rails, chattering, ADC ends).
-  metrics["diagnostics"] = json::to_json(diagnose_run(exp.trace().channel(0), exp.trace().channel(4), exp.trace().channel(2),
-                                                      cfg.backend.plant, cfg.metrics.from, cfg.metrics.to));
+  // The same metrics and diagnostics the server stores with a run (rails, chattering, ADC ends).
+  const nlohmann::json metrics = json::result_metrics(exp);
   nlohmann::json out = {{"name", cfg.name},
                         {"status", fault ? "failed" : to_string(exp.status())},
                         {"metrics", metrics},

@@ -1,5 +1,7 @@
 #include "json/diagnostics_json.hpp"
 
+#include "json/experiment_json.hpp"
+
 namespace pealab::json {
 
 nlohmann::json to_json(const RunDiagnostics& d) {
@@ -14,6 +16,15 @@ nlohmann::json to_json(const RunDiagnostics& d) {
 
 nlohmann::json to_json(const ConfigWarning& w) {
   return {{"code", w.code}, {"field", w.field}, {"message", w.message}};
+}
+
+nlohmann::json result_metrics(const Experiment& exp) {
+  const auto& tr = exp.trace();
+  const auto& cfg = exp.config();
+  nlohmann::json metrics = to_json(exp.metrics());
+  metrics["diagnostics"] =
+      to_json(diagnose_run(tr.channel(0), tr.channel(4), tr.channel(2), cfg.backend.plant, cfg.metrics.from, cfg.metrics.to));
+  return metrics;
 }
 
 }  // namespace pealab::json

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "experiment/config_warnings.hpp"
+#include "experiment/experiment.hpp"
 #include "experiment/run_diagnostics.hpp"
 
 namespace pealab::json {
@@ -13,5 +14,8 @@ namespace pealab::json {
 nlohmann::json to_json(const RunDiagnostics& d);
 /// {"code", "field", "message"}
 nlohmann::json to_json(const ConfigWarning& w);
+/// A finished experiment's metrics over its window with their `diagnostics` (rails, chattering,
+/// ADC ends over the same window): what a stored run, `pealab run` and a study point all report.
+nlohmann::json result_metrics(const Experiment& exp);
 
 }  // namespace pealab::json

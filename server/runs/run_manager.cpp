@@ -8,7 +8,6 @@
 #include <future>
 
 #include "control/controller.hpp"
-#include "experiment/run_diagnostics.hpp"
 #include "json/diagnostics_json.hpp"
 #include "json/experiment_json.hpp"
 
@@ -500,11 +499,8 @@ void RunManager::store_result(LiveRun& run, Experiment& exp, const std::string& 
   db::RunResult result;
   result.status = status;
   result.error = error;
-  Json metrics = json::to_json(m);
-  // Rails, chattering, ADC ends over the same window: a saturated run is not a plain "completed".
-  metrics["diagnostics"] = json::to_json(diagnose_run(tr.channel(0), tr.channel(4), tr.channel(2),
-                                                      exp.config().backend.plant, exp.config().metrics.from,
-                                                      exp.config().metrics.to));
+  // With its diagnostics: a saturated or chattering run is not a plain "completed".
+  const Json metrics = json::result_metrics(exp);
   result.metrics_json = metrics.dump();
   // No sample in the metrics window: the JSON holds nulls, the sort columns NULL (sorted last).
   const double none = std::numeric_limits<double>::quiet_NaN();

@@ -24,7 +24,12 @@ struct StudyManager::Active {
 
 StudyManager::StudyManager(db::RunStore& store, runs::RunManager& runs, const std::string& db_path, Options options)
     : store_(store), runs_(runs), studies_(std::make_shared<db::StudyStore>(db_path)), options_(options) {
-  studies_->mark_interrupted();
+  // A read-only or full store still serves what it holds: the recovery write waits for a
+  // writable start (RunStore::health() says why, and writes answer 503 meanwhile).
+  try {
+    if (store_.health().status == "ok") studies_->mark_interrupted();
+  } catch (const std::exception&) {
+  }
 }
 
 StudyManager::~StudyManager() {

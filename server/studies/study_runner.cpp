@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "experiment/experiment.hpp"
+#include "json/diagnostics_json.hpp"
 #include "suite/parallel.hpp"
 
 namespace pealab::studies {
@@ -15,7 +16,7 @@ PointResult run_point(const json::Study& study, std::size_t k) {
   Experiment exp(study.experiment(k));
   exp.run();
   r.status = to_string(exp.status());
-  r.metrics = json::to_json(exp.metrics());
+  r.metrics = json::result_metrics(exp);  // equal to what `pealab run` reports
   if (exp.status() == RunStatus::kDiverged) r.reason = exp.divergence_reason();
   r.steps = exp.steps_done();
   return r;

@@ -181,7 +181,7 @@ TEST(RunStoreTraces, OldF64leRowsStillRead) {
     s.exec();
   }
   RunStore store(path);
-  EXPECT_EQ(store.schema_version(), 4);
+  EXPECT_EQ(store.schema_version(), RunStore::latest_schema_version());  // migrated through every step
   EXPECT_TRUE(same_bits(store.load_channels(1, {"x"})[0].samples, x));
   EXPECT_TRUE(same_bits(store.load_channels(1, {"x"}, 1, 3)[0].samples, std::vector<double>(x.begin() + 1, x.begin() + 3)));
   // New rows may still be written raw (benchmarks): read back the same.

@@ -52,7 +52,7 @@ test('a stage run from the form shows its Timing panel, and EMERGENCY STOP fault
   assert.ok(options.some((o) => o.startsWith('bench-1')), `stage choices: ${options}`);
   await page.selectOption('#f-stage', 'bench-1');
   await page.fill('[data-path="dt"]', '0.001');
-  const json = await page.locator('details pre').textContent();
+  const json = await page.inputValue('#json-editor');  // the editable Experiment JSON panel
   assert.match(json, /"type": "stage"/);
   assert.doesNotMatch(json, /"pace"/);
   await page.click('#start-run');

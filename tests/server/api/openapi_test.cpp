@@ -50,7 +50,12 @@ class OpenApiTest : public ::testing::Test {
   test::TempDb tmp;
   db::RunStore store{tmp.path()};
   runs::RunManager manager{store, {}};
-  api::Api api{store, manager, {}};
+  // With its database path, as `pealab serve` builds it: the studies routes need it.
+  api::Api api{store, manager, [this] {
+    api::ApiOptions o;
+    o.db_path = tmp.path();
+    return o;
+  }()};
 
   Json fetch() {
     http::Request req;

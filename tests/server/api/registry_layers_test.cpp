@@ -35,6 +35,7 @@ class Layers : public ::testing::Test {
     req.target = target;
     EXPECT_TRUE(http::parse_target(target, req.path, req.query));
     req.body = body;
+    req.content_type = body.empty() ? "" : "application/json";  // what every client sends
     req.host = "127.0.0.1:8080";
     std::promise<http::Response> p;
     api_->handle(req, [&p](http::Response r) { p.set_value(std::move(r)); });
