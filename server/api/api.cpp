@@ -51,33 +51,6 @@ bool is_mutating(const std::string& method) {
   return method == "POST" || method == "PATCH" || method == "DELETE" || method == "PUT";
 }
 
-// Wraps a synchronous handler: exceptions become the API's error answers.
-template <class F>
-http::Handler sync(F f) {
-  return [f](const Request& req, const http::PathParams& params, http::Respond respond) {
-    Response res;
-    try {
-      res = f(req, params);
-    } catch (const ApiError& e) {
-      res = Response::error(e.status(), e.what(), e.field());
-      if (e.status() == 503) res.headers.emplace_back("Retry-After", "1");
-    } catch (const json::ConfigError& e) {
-      res = Response::error(400, e.what(), e.field());
-    } catch (const db::Unavailable& e) {  // read-only, degraded: say why, not a 500
-      res = Response::error(503, e.what());
-    } catch (const db::CorruptTrace& e) {  // never served silently
-      res = Response::error(500, e.what());
-    } catch (const db::DbError& e) {
-      if ((e.code() & 0xff) == SQLITE_FULL)  // nothing was stored; deletes still work (the reserve)
-        res = Response::error(507, std::string("the disk is full, nothing was stored (delete runs to make room): ") + e.what());
-      else
-        res = Response::error(500, std::string("database error: ") + e.what());
-    } catch (const std::exception& e) {
-      res = Response::error(500, std::string("internal error: ") + e.what());
-    }
-    respond(std::move(res));
-  };
-}
 
 const std::string* query_value(const Request& req, const std::string& key) {
   auto it = req.query.find(key);
@@ -85,6 +58,33 @@ const std::string* query_value(const Request& req, const std::string& key) {
 }
 
 }  // namespace
+
+Response error_response(std::exception_ptr error) {
+  Response res;
+  try {
+    std::rethrow_exception(error);
+  } catch (const ApiError& e) {
+    res = Response::error(e.status(), e.what(), e.field());
+    if (e.status() == 503) res.headers.emplace_back("Retry-After", "1");
+  } catch (const json::ConfigError& e) {
+    res = Response::error(400, e.what(), e.field());
+  } catch (const db::Unavailable& e) {  // read-only, degraded: say why, not a 500
+    res = Response::error(503, e.what());
+  } catch (const db::CorruptTrace& e) {  // never served silently
+    res = Response::error(500, e.what());
+  } catch (const db::DbError& e) {
+    if ((e.code() & 0xff) == SQLITE_FULL)  // nothing was stored; deletes still work (the reserve)
+      res = Response::error(507, std::string("the disk is full, nothing was stored (delete runs to make room): ") + e.what());
+    else
+      res = Response::error(500, std::string("database error: ") + e.what());
+  } catch (const runs::QueueFull& e) {
+    res = Response::error(503, e.what());
+    res.headers.emplace_back("Retry-After", "5");
+  } catch (const std::exception& e) {
+    res = Response::error(500, std::string("internal error: ") + e.what());
+  }
+  return res;
+}
 
 std::string host_name(std::string_view a) {
   std::string h;

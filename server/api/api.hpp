@@ -5,6 +5,7 @@
 // them), so every handler is testable by building a Request.
 #include <atomic>
 #include <cstdint>
+#include <exception>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -182,6 +183,25 @@ std::string host_name(std::string_view authority);
 /// Writer side of the suites: when `run_id` was the last run of its suite to finish and every
 /// run has a result, evaluates the suite and caches it (RunManager::set_on_stored).
 void cache_suite_if_complete(db::RunStore& store, std::int64_t run_id);
+
+/// The API's error answer for an exception thrown by a handler: ApiError (its status), a config
+/// error (400 naming the field), an unavailable store (503), a full disk (507), a full queue
+/// (503 + Retry-After), a corrupt trace or anything else (500).
+http::Response error_response(std::exception_ptr error);
+
+/// Wraps a synchronous handler `Response f(req, params)`: exceptions become error_response().
+template <class F>
+http::Handler sync(F f) {
+  return [f](const http::Request& req, const http::PathParams& params, http::Respond respond) {
+    http::Response res;
+    try {
+      res = f(req, params);
+    } catch (...) {
+      res = error_response(std::current_exception());
+    }
+    respond(std::move(res));
+  };
+}
 
 /// Parses a run id path segment (digits only); throws ApiError 404 otherwise.
 std::int64_t parse_id(const std::string& segment, const char* what = "run");

@@ -14,27 +14,6 @@ using http::Response;
 
 namespace {
 
-// Like api.cpp's wrapper: exceptions become the API's error answers.
-template <class F>
-http::Handler handler(F f) {
-  return [f](const Request& req, const http::PathParams& params, http::Respond respond) {
-    Response res;
-    try {
-      res = f(req, params);
-    } catch (const ApiError& e) {
-      res = Response::error(e.status(), e.what(), e.field());
-    } catch (const json::ConfigError& e) {
-      res = Response::error(400, e.what(), e.field());
-    } catch (const runs::QueueFull& e) {
-      res = Response::error(503, e.what());
-      res.headers.emplace_back("Retry-After", "5");
-    } catch (const std::exception& e) {
-      res = Response::error(500, std::string("internal error: ") + e.what());
-    }
-    respond(std::move(res));
-  };
-}
-
 std::int64_t parse_index(const std::string& s) {
   std::int64_t v = -1;
   const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
@@ -45,22 +24,22 @@ std::int64_t parse_index(const std::string& s) {
 }  // namespace
 
 void add_study_routes(http::Router& r, studies::StudyManager& m, const json::ParseLimits& limits) {
-  r.add("POST", "/api/studies", handler([&m, limits](const Request& q, const http::PathParams&) {
+  r.add("POST", "/api/studies", sync([&m, limits](const Request& q, const http::PathParams&) {
           auto study = std::make_shared<const json::Study>(json::Study::parse(json::parse_body(q.body), limits));
           const std::int64_t id = m.submit(study);
           return Response::json(201, {{"id", id}, {"status", "running"}, {"points", study->size()},
                                       {"url", "/api/studies/" + std::to_string(id)}});
         }));
-  r.add("GET", "/api/studies", handler([&m](const Request&, const http::PathParams&) {
+  r.add("GET", "/api/studies", sync([&m](const Request&, const http::PathParams&) {
           return Response::json(200, {{"studies", m.list()}});
         }));
-  r.add("GET", "/api/studies/{id}", handler([&m](const Request&, const http::PathParams& p) {
+  r.add("GET", "/api/studies/{id}", sync([&m](const Request&, const http::PathParams& p) {
           const std::int64_t id = parse_id(p.at("id"), "study");
           Json j = m.get(id);
           if (j.is_null()) throw ApiError(404, "no study " + std::to_string(id));
           return Response::json(200, j);
         }));
-  r.add("POST", "/api/studies/{id}/stop", handler([&m](const Request&, const http::PathParams& p) {
+  r.add("POST", "/api/studies/{id}/stop", sync([&m](const Request&, const http::PathParams& p) {
           const std::int64_t id = parse_id(p.at("id"), "study");
           switch (m.stop(id)) {
             case studies::StudyManager::StopOutcome::kNotFound: throw ApiError(404, "no study " + std::to_string(id));
@@ -69,7 +48,7 @@ void add_study_routes(http::Router& r, studies::StudyManager& m, const json::Par
           }
           return Response::json(202, {{"id", id}, {"status", "stopping"}});
         }));
-  r.add("POST", "/api/studies/{id}/runs/{index}/rerun", handler([&m](const Request&, const http::PathParams& p) {
+  r.add("POST", "/api/studies/{id}/runs/{index}/rerun", sync([&m](const Request&, const http::PathParams& p) {
           const std::int64_t id = parse_id(p.at("id"), "study");
           const std::int64_t index = parse_index(p.at("index"));
           const auto run = m.rerun(id, index);
