@@ -671,52 +671,47 @@ std::vector<EventRow> RunStore::events(std::int64_t run_id) {
   return out;
 }
 
-EventPage RunStore::events_after(std::int64_t run_id, std::int64_t after, std::int64_t limit) {
-  auto c = reader();
+namespace {
+// One snapshot: the run's event counts and one page of its events, read by `page_sql` (?1 the
+// run, ?2 and ?3 its own bounds).
+EventPage read_event_page(Connection& c, std::int64_t run_id, const char* page_sql, std::int64_t b2,
+                          std::optional<std::int64_t> b3) {
   EventPage page;
-  c->prepare("BEGIN").exec();  // one snapshot for the counts and the page
+  c.prepare("BEGIN").exec();
   try {
     {
-      auto s = c->prepare("SELECT count(*), (SELECT events_dropped FROM runs WHERE id = ?1) FROM events WHERE run_id = ?1");
+      auto s = c.prepare("SELECT count(*), (SELECT events_dropped FROM runs WHERE id = ?1) FROM events WHERE run_id = ?1");
       s.bind(1, run_id);
       s.step();
       page.total = s.int64(0);
       page.dropped = s.opt_int64(1).value_or(0);
     }
-    auto s = c->prepare(
-        "SELECT id, run_id, t, kind, payload, created_at FROM events WHERE run_id = ?1 AND id > ?2 ORDER BY id LIMIT ?3");
-    s.bind(1, run_id).bind(2, after).bind(3, limit);
+    auto s = c.prepare(page_sql);
+    s.bind(1, run_id).bind(2, b2);
+    if (b3) s.bind(3, *b3);
     while (s.step()) page.events.push_back({s.int64(0), s.int64(1), s.opt_real(2), s.text(3), s.text(4), s.text(5)});
   } catch (...) {
-    c->prepare("ROLLBACK").exec();
+    c.prepare("ROLLBACK").exec();
     throw;
   }
-  c->prepare("COMMIT").exec();
+  c.prepare("COMMIT").exec();
   return page;
+}
+}  // namespace
+
+EventPage RunStore::events_after(std::int64_t run_id, std::int64_t after, std::int64_t limit) {
+  auto c = reader();
+  return read_event_page(
+      *c, run_id, "SELECT id, run_id, t, kind, payload, created_at FROM events WHERE run_id = ?1 AND id > ?2 ORDER BY id LIMIT ?3",
+      after, limit);
 }
 
 EventPage RunStore::latest_events(std::int64_t run_id, std::int64_t limit) {
   auto c = reader();
-  EventPage page;
-  c->prepare("BEGIN").exec();
-  try {
-    {
-      auto s = c->prepare("SELECT count(*), (SELECT events_dropped FROM runs WHERE id = ?1) FROM events WHERE run_id = ?1");
-      s.bind(1, run_id);
-      s.step();
-      page.total = s.int64(0);
-      page.dropped = s.opt_int64(1).value_or(0);
-    }
-    auto s = c->prepare(
-        "SELECT id, run_id, t, kind, payload, created_at FROM events WHERE run_id = ?1 ORDER BY id DESC LIMIT ?2");
-    s.bind(1, run_id).bind(2, limit);
-    while (s.step()) page.events.push_back({s.int64(0), s.int64(1), s.opt_real(2), s.text(3), s.text(4), s.text(5)});
-  } catch (...) {
-    c->prepare("ROLLBACK").exec();
-    throw;
-  }
-  c->prepare("COMMIT").exec();
-  std::reverse(page.events.begin(), page.events.end());
+  EventPage page = read_event_page(
+      *c, run_id, "SELECT id, run_id, t, kind, payload, created_at FROM events WHERE run_id = ?1 ORDER BY id DESC LIMIT ?2",
+      limit, std::nullopt);
+  std::reverse(page.events.begin(), page.events.end());  // oldest first
   return page;
 }
 

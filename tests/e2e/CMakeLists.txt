@@ -23,32 +23,21 @@ add_custom_target(e2e_node_modules ALL DEPENDS ${E2E_DIR}/node_modules/.package-
 add_test(NAME web_unit COMMAND ${NODE_EXECUTABLE} --test ${E2E_DIR}/series.test.mjs ${E2E_DIR}/form.test.mjs ${E2E_DIR}/workflow-unit.test.mjs)
 set_tests_properties(web_unit PROPERTIES TIMEOUT 30)
 
-add_test(NAME e2e_dashboard
-  COMMAND ${CMAKE_COMMAND} -E env
-    PEALAB_BIN=$<TARGET_FILE:pealab>
-    PEALAB_WEB_ROOT=${PROJECT_SOURCE_DIR}/web
-    PEALAB_E2E_OUT=${CMAKE_BINARY_DIR}/e2e-screenshots
-    ${NODE_EXECUTABLE} --test --test-reporter=spec ${E2E_DIR}/dashboard.test.mjs
-  WORKING_DIRECTORY ${E2E_DIR})
-# PROCESSORS 2: ctest -j 2 runs it alone, so the realtime run and the timings are not starved.
-set_tests_properties(e2e_dashboard PROPERTIES TIMEOUT 180 PROCESSORS 2)
+# One browser test file against a real `pealab serve`. PROCESSORS 2: ctest -j 2 runs it alone, so
+# the realtime runs and the timings are not starved.
+function(pealab_e2e_test name file timeout)
+  add_test(NAME ${name}
+    COMMAND ${CMAKE_COMMAND} -E env
+      PEALAB_BIN=$<TARGET_FILE:pealab>
+      PEALAB_WEB_ROOT=${PROJECT_SOURCE_DIR}/web
+      PEALAB_E2E_OUT=${CMAKE_BINARY_DIR}/e2e-screenshots
+      ${NODE_EXECUTABLE} --test --test-reporter=spec ${E2E_DIR}/${file}
+    WORKING_DIRECTORY ${E2E_DIR})
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${timeout} PROCESSORS 2)
+endfunction()
 
+pealab_e2e_test(e2e_dashboard dashboard.test.mjs 180)
 # Real stages in the dashboard: `pealab serve --stages` over `pealab plantd` (README "Real stages").
-add_test(NAME e2e_stages
-  COMMAND ${CMAKE_COMMAND} -E env
-    PEALAB_BIN=$<TARGET_FILE:pealab>
-    PEALAB_WEB_ROOT=${PROJECT_SOURCE_DIR}/web
-    PEALAB_E2E_OUT=${CMAKE_BINARY_DIR}/e2e-screenshots
-    ${NODE_EXECUTABLE} --test --test-reporter=spec ${E2E_DIR}/stages.test.mjs
-  WORKING_DIRECTORY ${E2E_DIR})
-set_tests_properties(e2e_stages PROPERTIES TIMEOUT 120 PROCESSORS 2)
-
+pealab_e2e_test(e2e_stages stages.test.mjs 120)
 # Issue 10, the daily workflow: scenario tags, comparability, diagnostics, presets, JSON panel...
-add_test(NAME e2e_workflow
-  COMMAND ${CMAKE_COMMAND} -E env
-    PEALAB_BIN=$<TARGET_FILE:pealab>
-    PEALAB_WEB_ROOT=${PROJECT_SOURCE_DIR}/web
-    PEALAB_E2E_OUT=${CMAKE_BINARY_DIR}/e2e-screenshots
-    ${NODE_EXECUTABLE} --test --test-reporter=spec ${E2E_DIR}/workflow.test.mjs
-  WORKING_DIRECTORY ${E2E_DIR})
-set_tests_properties(e2e_workflow PROPERTIES TIMEOUT 240 PROCESSORS 2)
+pealab_e2e_test(e2e_workflow workflow.test.mjs 240)
