@@ -58,7 +58,7 @@ TEST(TraceCodec, EveryFormRoundTripsBitForBit) {
     const auto k = static_cast<std::int64_t>(i) - 5000;  // the settle phase: negative times
     t.push_back(static_cast<double>(k) * dt);
     adc.push_back(0.0 + std::floor((5.0 - 2.0 * std::cos(1e-3 * static_cast<double>(i))) / q + 0.5) * q);
-    zero.push_back(i < kN / 2 ? 0.0 : -2.5);
+    zero.push_back(i < 2 * codec::kBlockSamples ? 0.0 : -2.5);  // held, stepping at a block boundary
     poly.push_back(std::bit_cast<double>(rng()));  // any bit pattern: NaNs, infinities, subnormals
   }
   for (double v : {0.0, -0.0, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity(),
