@@ -29,6 +29,7 @@ add_library(pealab_server STATIC
   cli/bench_command.cpp
   cli/study_command.cpp
   json/study_json.cpp
+  json/preset_json.cpp
   studies/study_runner.cpp
   studies/shards.cpp
   studies/study_db.cpp
@@ -36,6 +37,7 @@ add_library(pealab_server STATIC
   suite/suite_runner.cpp
   storage/trace_storage.cpp
   presets/presets.cpp
+  presets/builtin_lookup.cpp
   plugins/sha256.cpp
   plugins/plugin_loader.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/tuned_presets.cpp

@@ -1,5 +1,7 @@
 #include "experiment/config_warnings.hpp"
 
+#include "experiment/reference_period.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -48,6 +50,16 @@ std::string span_field(const ReferenceConfig& r) {
 }
 }  // namespace
 
+double reference_period(const ReferenceConfig& r) noexcept {
+  using T = ReferenceConfig::Type;
+  if ((r.type == T::kSine || r.type == T::kTriangle) && r.frequency > 0) return 1.0 / r.frequency;
+  if (r.type != T::kMultisine) return 0.0;
+  double f = 0.0;
+  for (const auto& t : r.tones)
+    if (t.frequency > 0 && (f == 0.0 || t.frequency < f)) f = t.frequency;
+  return f > 0 ? 1.0 / f : 0.0;
+}
+
 std::vector<ConfigWarning> config_warnings(const ExperimentConfig& cfg) {
   std::vector<ConfigWarning> out;
   const ReferenceConfig& r = cfg.reference;
@@ -76,6 +88,17 @@ std::vector<ConfigWarning> config_warnings(const ExperimentConfig& cfg) {
     out.push_back({"nyquist", "backend.resonance.freq_hz",
                    num(cfg.backend.resonance.freq_hz) + " Hz is at or above the Nyquist frequency 1/(2 dt) = " +
                        num(nyquist) + " Hz: the sampled loop sees the mode aliased"});
+
+  // Metrics over part of a cycle depend on where the window falls in it (a 4-5 s window at
+  // 0.1 Hz sees a tenth of a period): say so, and how to make the window follow the period.
+  if (const double period = reference_period(r); period > 0) {
+    const double from = std::max(cfg.metrics.from, 0.0), to = std::min(cfg.metrics.to, cfg.duration);
+    if (to - from < period * (1 - 1e-9))
+      out.push_back({"short_window", "metrics",
+                     "the metrics window [" + num(from) + ", " + num(to) + ") s is " + num(to - from) +
+                         " s, shorter than one period of the reference (" + num(period) + " s at " + num(1.0 / period) +
+                         " Hz): the metrics see part of a cycle; \"metrics\": {\"periods\": 1} (or more) measures whole ones"});
+  }
 
   const auto [lo, hi] = reference_span(r);
   const auto& p = cfg.backend.plant;
