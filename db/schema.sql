@@ -139,3 +139,12 @@ CREATE TABLE tune_jobs (
   started_at   TEXT,
   finished_at  TEXT
 );
+
+-- The latched emergency stop of real stages: one row per latched stage, deleted when
+-- POST /api/estop/reset releases it (so the latch survives a restart).
+CREATE TABLE stage_estops (
+  stage      TEXT PRIMARY KEY,                -- the stages file's name of the stage
+  latched_at TEXT NOT NULL,                   -- ISO 8601 UTC
+  reason     TEXT NOT NULL,                   -- e.g. 'emergency stop'
+  source     TEXT NOT NULL                    -- who latched it, e.g. 'POST /api/estop'
+);

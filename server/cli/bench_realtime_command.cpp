@@ -11,7 +11,7 @@
 
 #include "cli/commands.hpp"
 #include "control/controller.hpp"
-#include "hil/udp_stage_io.hpp"
+#include "stages/backends/udp/udp_stage_io.hpp"
 #include "plant/pea_stage.hpp"
 #include "presets/presets.hpp"
 #include "realtime/realtime_loop.hpp"
@@ -47,11 +47,11 @@ int run(const Options& o) {
   const Reference ref(ReferenceConfig{});  // 2 um sine at 1 Hz around 5 um
   const auto p = PeaStage::default_params();
 
-  stages::UdpSettings settings;
+  stages::udp::UdpSettings settings;
   settings.address = o.address;
-  std::unique_ptr<hil::UdpStageIo> io;
+  std::unique_ptr<stages::udp::UdpStageIo> io;
   try {
-    io = std::make_unique<hil::UdpStageIo>(settings, stages::Calibration{});
+    io = std::make_unique<stages::udp::UdpStageIo>(settings, stages::Calibration{});
     io->open();
     const double u_hold = io->dac(ref.at(0.0).xd * p[PeaStage::kK] / p[PeaStage::kA]);
     io->begin(1, u_hold, dt);
@@ -72,8 +72,9 @@ int run(const Options& o) {
   realtime::RealtimeLoop loop(ro);
   std::atomic<bool> stop{false};
   double y_last = ref.at(0.0).xd;
+  double u_last = 0.0;  // the last command applied
   Controller& ctl = *controller;
-  hil::UdpStageIo& link = *io;
+  stages::udp::UdpStageIo& link = *io;
   // The reply is waited for as a stage run waits for it: until a fifth of the period (at least
   // 20 us) before the deadline, and a sample that starts late (this thread was held up) gets the
   // same window from its actual start, so a reply counts lost only when the far side was late.
@@ -87,11 +88,13 @@ int run(const Options& o) {
         if (s.ok) y_last = s.x_um;
         round_trip = s.round_trip_ns;
         const double t = static_cast<double>(k) * dt;
-        link.write(k, ctl.step({t, y_last}, ref.at(t)));
+        u_last = link.write(k, ctl.step({t, y_last}, ref.at(t)));
         return k + 1 >= n ? realtime::Tick::kDone : realtime::Tick::kContinue;
       },
       stop);
-  link.close();  // its safe message holds the last command and disarms plantd's watchdog
+  // A safe message holding the last command disarms plantd's watchdog; then the socket closes.
+  (void)link.hold_safe(u_last, 0.2);
+  link.close();
 
   const auto r = loop.report();
   const auto c = link.counters();
