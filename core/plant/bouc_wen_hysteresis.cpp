@@ -28,6 +28,16 @@ double BoucWenHysteresis::apply(double du) noexcept {
   if (s * w_ < 0.0) {  // moving against the sign of w: w is driven through 0 with rate B - G
     // Path length needed to reach w = 0 (infinite if the drive cannot get there).
     double L_star;
+    // Most increments are far shorter than the way to w = 0: then L_star >= L is decided
+    // without log1p (ln(1 + a) >= a/(1 + a) for a >= 0; the factor 1 - 1e-9 covers every
+    // rounding of both sides many times over, so the branch taken is the one log1p would take).
+    if (k_o_ > 0.0 && Ad_ > 0.0) {
+      const double a = std::abs(w_) * k_o_ / Ad_;
+      if (a * (1.0 - 1e-9) >= (L * k_o_) * (1.0 + a)) {
+        w_ = relax(w_, s * Ad_, k_o_, up ? winf_o_ : -winf_o_, L);
+        return w_;
+      }
+    }
     if (Ad_ == 0.0) L_star = INFINITY;
     else if (k_o_ == 0.0) L_star = std::abs(w_) / Ad_;
     else {
