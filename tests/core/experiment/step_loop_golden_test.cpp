@@ -60,6 +60,9 @@ std::uint64_t trace_digest(const Experiment& e) {
 }
 
 TEST(StepLoopGolden, EveryTraceIsTheRecordedOneBitForBit) {
+#if defined(__FMA__)
+  GTEST_SKIP() << "built with FMA (-DPEALAB_FMA=ON): the digests are those of the default build, which does not fuse";
+#endif
   const bool print = std::getenv("PEALAB_PRINT_GOLDEN") != nullptr;
   for (const Golden& g : kGolden) {
     Experiment e(config_of(g));
