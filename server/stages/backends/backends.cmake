@@ -1,10 +1,7 @@
 # Stage backends (server/stages/backends/<name>/): each folder holds one backend's descriptor and
 # its StageIo, and a backend.cmake with its own option. The enabled ones are listed in a generated
 # file that registers them (stage_backends() runs it once), so no other source names a backend.
-# Included from server/lab_server.cmake; adds to PEALAB_STAGE_LIBRARY (pealab_server for now).
-if(NOT PEALAB_STAGE_LIBRARY)
-  set(PEALAB_STAGE_LIBRARY pealab_server)
-endif()
+# Included from server/CMakeLists.txt; adds to PEALAB_STAGE_LIBRARY (pealab_stages).
 set(PEALAB_STAGE_BACKEND_DECLARATIONS "")
 set(PEALAB_STAGE_BACKEND_CALLS "")
 set(PEALAB_STAGE_BACKEND_NAMES "")
