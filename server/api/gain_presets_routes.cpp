@@ -5,6 +5,7 @@
 
 #include "api/errors.hpp"
 #include "api/routes.hpp"
+#include "json/fields.hpp"
 #include "control/controller.hpp"
 #include "json/json_body.hpp"
 
@@ -18,7 +19,8 @@ namespace {
 
 Json preset_json(const db::PresetRow& p) {
   return {{"name", p.name}, {"controller", p.controller}, {"params", Json::parse(p.params_json, nullptr, false)},
-          {"created_at", p.created_at}};
+          {"created_at", p.created_at},
+          {"tune_job", p.tune_job ? Json(*p.tune_job) : Json(nullptr)}};  // the tuning job that wrote it
 }
 
 Response list_gain_presets(const Deps& d) {
@@ -69,7 +71,8 @@ void check_preset_name(const Json& v, const std::string& field) {
                   std::all_of(s.begin(), s.end(), [](unsigned char c) {
                     return std::isalnum(c) || c == ' ' || c == '_' || c == '.' || c == '+' || c == '-';
                   });
-  if (!ok) throw ApiError(400, "'" + s.substr(0, 80) + "' is not a preset name (1-80 characters: letters, digits, space, _ . + -)", field);
+  // The name as JSON shows it: a NUL or ESC in it is escaped, never cuts or forges the message.
+  if (!ok) throw ApiError(400, json::show(v) + " is not a preset name (1-80 characters: letters, digits, space, _ . + -)", field);
   if (s == "paper" || s == "tuned" || s == "defaults")
     throw ApiError(400, "'" + s + "' is a built-in preset name; choose another", field);
 }
@@ -82,7 +85,8 @@ void add_gain_preset_routes(Routes& r, const Deps& d) {
         "name": {"type": "string"},
         "controller": {"type": "string"},
         "params": {"type": "object", "additionalProperties": {"type": "number"}},
-        "created_at": {"type": "string"}
+        "created_at": {"type": "string"},
+        "tune_job": {"type": "integer", "nullable": true, "description": "the tuning job whose result it is"}
       }
     })json"));
   r.add(Operation("GET", "/api/gain-presets", "listGainPresets", "saved gain presets, by name")
