@@ -70,7 +70,7 @@ class JobPool {
   /// exception of the batch.
   void run(std::size_t n, const std::function<void(std::size_t)>& f) {
     if (n == 0) return;
-    Batch b{&f, n};
+    Batch b{&f, n, {}, {}};
     {
       std::lock_guard lock(mutex_);
       for (std::size_t i = 0; i < n; ++i) queue_.push_back({&b, i});
