@@ -7,6 +7,8 @@ add_library(pealab_core_static STATIC
   common/param_schema.cpp
   signal/reference.cpp
   signal/frf.cpp
+  signal/excitation.cpp
+  signal/loop_response.cpp
   plant/bouc_wen_hysteresis.cpp
   plant/pea_stage.cpp
   plant/structural_mode.cpp
@@ -14,6 +16,8 @@ add_library(pealab_core_static STATIC
   ${PEALAB_CONTROL_SOURCES}
   experiment/metrics.cpp
   experiment/experiment.cpp
+  experiment/probe.cpp
+  experiment/loop_probe.cpp
   experiment/paper_scenarios.cpp
   experiment/run_diagnostics.cpp
   experiment/config_warnings.cpp

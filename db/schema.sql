@@ -120,5 +120,7 @@ CREATE TABLE tune_jobs (
   error        TEXT,
   created_at   TEXT    NOT NULL,
   started_at   TEXT,
-  finished_at  TEXT
+  finished_at  TEXT,
+  options      TEXT    NOT NULL DEFAULT '{}',   -- JSON {"max_ms_db", "objective": {"step_emax_weight"}, "fixed"}
+  margins      TEXT                             -- JSON margins of the result, measured by the loop probe
 );

@@ -8,7 +8,7 @@ namespace {
 constexpr const char* kNow = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 const std::string kColumns =
     "id, controller, budget, seed, scenarios, stage, preset, status, evaluations, best_cost, paper_cost, params, "
-    "history, preset_saved, error, created_at, started_at, finished_at";
+    "history, preset_saved, error, created_at, started_at, finished_at, options, margins";
 
 TuneJobRow read_job(const Statement& s) {
   TuneJobRow r;
@@ -30,6 +30,8 @@ TuneJobRow read_job(const Statement& s) {
   r.created_at = s.text(15);
   r.started_at = s.opt_text(16);
   r.finished_at = s.opt_text(17);
+  r.options_json = s.text(18);
+  r.margins_json = s.opt_text(19);
   return r;
 }
 }  // namespace
@@ -40,10 +42,10 @@ TuneStore::~TuneStore() = default;
 std::int64_t TuneStore::create_job(const NewTuneJob& j) {
   std::lock_guard lock(mutex_);
   static const std::string sql =
-      std::string("INSERT INTO tune_jobs (controller, budget, seed, scenarios, stage, preset, status, created_at) "
-                  "VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'queued', ") + kNow + ")";
+      std::string("INSERT INTO tune_jobs (controller, budget, seed, scenarios, stage, preset, status, created_at, options) "
+                  "VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'queued', ") + kNow + ", ?7)";
   conn_->prepare(sql).bind(1, j.controller).bind(2, j.budget).bind(3, j.seed).bind(4, j.scenarios_json)
-      .bind(5, j.stage).bind(6, j.preset).exec();
+      .bind(5, j.stage).bind(6, j.preset).bind(7, j.options_json).exec();
   return conn_->last_insert_rowid();
 }
 
@@ -67,10 +69,11 @@ void TuneStore::finish_job(std::int64_t id, const std::string& status, const Tun
   std::lock_guard lock(mutex_);
   static const std::string sql =
       std::string("UPDATE tune_jobs SET status = ?1, evaluations = ?2, best_cost = ?3, paper_cost = ?4, params = ?5, "
-                  "history = ?6, preset_saved = ?7, error = ?8, finished_at = ") + kNow +
+                  "history = ?6, preset_saved = ?7, error = ?8, margins = ?10, finished_at = ") + kNow +
       " WHERE id = ?9 AND status IN ('queued', 'running')";
   conn_->prepare(sql).bind(1, status).bind(2, p.evaluations).bind(3, p.best_cost).bind(4, p.paper_cost)
-      .bind(5, p.params_json).bind(6, p.history_json).bind(7, preset_saved ? 1 : 0).bind(8, error).bind(9, id).exec();
+      .bind(5, p.params_json).bind(6, p.history_json).bind(7, preset_saved ? 1 : 0).bind(8, error).bind(9, id)
+      .bind(10, p.margins_json).exec();
 }
 
 int TuneStore::mark_interrupted() {

@@ -27,6 +27,8 @@ struct TuneJobRow {
   std::optional<std::string> error;
   std::string created_at;
   std::optional<std::string> started_at, finished_at;
+  std::string options_json = "{}";          ///< {"max_ms_db", "objective", "fixed"}
+  std::optional<std::string> margins_json;  ///< the result's measured margins
 };
 
 /// What a job asks for, as stored when it is created (status `queued`).
@@ -34,6 +36,7 @@ struct NewTuneJob {
   std::string controller;
   std::int64_t budget = 0, seed = 0;
   std::string scenarios_json, stage, preset;
+  std::string options_json = "{}";
 };
 
 /// Where a job stands (written while it runs and when it ends).
@@ -42,6 +45,7 @@ struct TuneJobProgress {
   std::optional<double> best_cost, paper_cost;
   std::optional<std::string> params_json;
   std::string history_json = "[]";
+  std::optional<std::string> margins_json;  ///< written when the job ends
 };
 
 class TuneStore {

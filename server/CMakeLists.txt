@@ -21,6 +21,7 @@ add_library(pealab_server STATIC
   json/experiment_schema.cpp
   json/trace_csv.cpp
   json/diagnostics_json.cpp
+  json/loop_json.cpp
   cli/run_command.cpp
   cli/serve_command.cpp
   cli/web_root.cpp

@@ -32,6 +32,7 @@ target_sources(pealab_server PRIVATE
   api/limits.cpp
   api/studies_routes.cpp
   api/frf_route.cpp
+  api/frequency_answers.cpp
   studies/study_manager.cpp
   studies/tune_manager.cpp
   api/tune_routes.cpp

@@ -1,6 +1,7 @@
 #pragma once
 #include "control/controller.hpp"
 #include "control/filters.hpp"
+#include "plant/bouc_wen_hysteresis.hpp"
 
 namespace pealab {
 
@@ -18,13 +19,20 @@ namespace pealab {
 /// (x_n'' = xd'' once the nominal loop has converged, as printed). Adaptive switching gain:
 /// k_s' = k_s_rate |sigma2| outside the boundary layer |sigma2| > epsilon, 0 inside (Table 1
 /// gives no rate: 0 keeps Table 1's fixed k_s). x' is the filtered derivative s/(tau_v s+1)^2 x.
+///
+/// `feedforward` (not in the paper): the bracket already holds the nominal model's inverse of
+/// x_n, m_hat x_n'' + b_hat x_n' + k_hat x_n (with b_hat x' + k_hat x = that + b_hat e_p' + k_hat
+/// e_p), and x_n converges to xd; 1 takes the reference itself as the nominal trajectory (x_n =
+/// xd, x_n' = xd', x_n'' = xd'': the inverse on its exact derivatives from the first sample, the
+/// nominal servo bypassed); 2 also inverts the hysteresis with a nominal Bouc-Wen model driven by
+/// the applied input, u += w_hat/dp_hat, dp_hat = a_hat/k_hat (as PID+DOB's feedforward 2).
 class Asmc final : public Controller {
  public:
   enum Param : std::size_t {
     kMN, kBN, kKN, kKp, kKv, kMHat, kBHat, kKHat, kAHat, kLambda2, kKc, kKs, kEpsilon,
-    kKsRate, kVBandwidth, kParamCount
+    kKsRate, kVBandwidth, kFeedforward, kBwAHat, kBwBHat, kBwGHat, kUMin, kUMax, kParamCount
   };
-  enum Internal : std::size_t { kXN, kEP, kSigma2, kKsHat, kUN, kVHat, kInternalCount };
+  enum Internal : std::size_t { kXN, kEP, kSigma2, kKsHat, kUN, kVHat, kUFf, kInternalCount };
   static ParamSchema param_schema() noexcept;
   static std::span<const std::string_view> names() noexcept;
 
@@ -47,6 +55,8 @@ class Asmc final : public Controller {
   Eigen::Vector2d zn_ = Eigen::Vector2d::Zero();  // x_n, x_n'
   double f_prev_ = 0.0;                           // forcing at the last sample
   LowPass2<1> vel_;
+  double u_prev_ = 0.0;                           // the last applied (saturated) input
+  BoucWenHysteresis hyst_{0.0, 0.0, 0.0, 0.0};    // feedforward 2: the nominal hysteresis, at u_prev_
   std::array<double, kInternalCount> internals_{};
 };
 

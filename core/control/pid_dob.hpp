@@ -1,6 +1,7 @@
 #pragma once
 #include "control/controller.hpp"
 #include "control/filters.hpp"
+#include "plant/bouc_wen_hysteresis.hpp"
 
 namespace pealab {
 
@@ -13,12 +14,22 @@ namespace pealab {
 /// y_f = Q y (FOH, exact); Q u_sat is exact ZOH of the held command. The integrator is clamped
 /// (no integration while saturated in the direction of e) and d_hat sees the saturated command,
 /// so neither winds up when the DAC saturates. e' uses the filtered derivative s/(tau_v s+1)^2 y.
+///
+/// Two degrees of freedom (`feedforward`, not in the paper): 1 adds the nominal model's inverse
+/// on the reference's exact derivatives, u_ff = (m_hat xd'' + b_hat xd' + k_hat xd)/a_hat, so the
+/// feedback only has to correct what Gn does not describe; 2 also inverts the hysteresis with a
+/// nominal Bouc-Wen model (bw_*_hat, PLANT.md's identified-stage values) driven by the applied
+/// input, u_ff += w_hat/dp_hat (the stage sees dp u - w: the static gain dp_hat = a_hat/k_hat),
+/// solved for the current sample by fixed-point iteration (|dw/du| <= A dp: a contraction). The
+/// DOB sees u_sat - w_hat/dp_hat (the input the linear model gets), so it estimates what the
+/// inverse leaves and does not cancel the inverse a second time.
 class PidDob final : public Controller {
  public:
   enum Param : std::size_t {
-    kKp, kKi, kKd, kQBandwidth, kMHat, kBHat, kKHat, kAHat, kVBandwidth, kUMin, kUMax, kParamCount
+    kKp, kKi, kKd, kQBandwidth, kMHat, kBHat, kKHat, kAHat, kVBandwidth, kUMin, kUMax,
+    kFeedforward, kBwAHat, kBwBHat, kBwGHat, kParamCount
   };
-  enum Internal : std::size_t { kUPid, kDHat, kEInt, kVHat, kInternalCount };
+  enum Internal : std::size_t { kUPid, kDHat, kEInt, kVHat, kUFf, kInternalCount };
   static ParamSchema param_schema() noexcept;
   static std::span<const std::string_view> names() noexcept;
 
@@ -37,6 +48,7 @@ class PidDob final : public Controller {
   double dt_ = 0.0, u_prev_ = 0.0, integral_ = 0.0;
   bool first_ = true;
   LowPass2<1> q_y_, q_u_, vel_;
+  BoucWenHysteresis hyst_{0.0, 0.0, 0.0, 0.0};  // feedforward 2: the nominal hysteresis, at u_prev_
   std::array<double, kInternalCount> internals_{};
 };
 

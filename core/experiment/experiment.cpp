@@ -20,10 +20,11 @@ const char* to_string(RunStatus s) noexcept {
 }
 
 namespace {
-std::vector<std::string> channel_names(const Controller& c) {
+std::vector<std::string> channel_names(const Controller& c, const ExperimentConfig& cfg) {
   std::vector<std::string> names;
   for (const auto& f : fixed_channels()) names.emplace_back(f.name);  // kFixedChannels of them
   for (auto n : c.internal_names()) names.emplace_back(n);
+  if (cfg.excitation.enabled()) names.emplace_back(Experiment::kProbeChannel);
   return names;
 }
 
@@ -48,9 +49,10 @@ Experiment::Experiment(const ExperimentConfig& cfg, std::unique_ptr<Backend> bac
       backend_(backend ? std::move(backend) : throw std::invalid_argument("no backend")),
       controller_(make_controller(cfg.controller)),
       reference_(cfg.reference),
-      trace_(channel_names(*controller_),
+      trace_(channel_names(*controller_, cfg),
              recording == Recording::kTrace ? static_cast<std::size_t>(cfg.total_steps()) : 0),
-      metrics_acc_(cfg.metrics.from, cfg.metrics.to),
+      metrics_acc_(cfg.metrics.from, cfg.metrics.to,
+                   recording == Recording::kTrace ? 0 : static_cast<std::size_t>(cfg.run_steps())),
       diagnostics_acc_(cfg.backend.plant, cfg.metrics.from, cfg.metrics.to),
       settle_steps_(cfg.settle_steps()),
       total_steps_(cfg.total_steps()) {
@@ -61,6 +63,14 @@ Experiment::Experiment(const ExperimentConfig& cfg, std::unique_ptr<Backend> bac
   backend_->reset(cfg_.seed, u_hold);
   controller_->reset(cfg_.dt, u_hold);
   for (std::size_t i = 0; i < trace_.channels().size(); ++i) columns_.push_back(trace_.column_data(i));
+  if (cfg_.excitation.enabled()) {
+    // On the simulated stage the command delay is known: the probe at u is fed that far ahead so
+    // that what reaches the stage at sample k carries exc_k (experiment/probe.hpp).
+    const int lead = cfg_.backend.type == "sim" ? cfg_.backend.delay_samples : 0;
+    const auto keep = recording == Recording::kTrace ? 0 : static_cast<std::size_t>(cfg_.run_steps());
+    probe_.emplace(cfg_, lead, keep);
+    exc_col_ = columns_.back();
+  }
   // "from t_k >= time on", decided on the integer sample index: k dt in floating point can land
   // a hair below `time` (e.g. 0.0098 = 49 x 0.0002 evaluates to 0.009799999...).
   for (const auto& dist : cfg_.disturbances)
@@ -86,10 +96,14 @@ RunStatus Experiment::advance_impl(std::int64_t max_steps) noexcept {
     const double t = static_cast<double>(k) * cfg_.dt;
     const double y = backend_->read();                        // 1. measure
     const Setpoint r = reference_.at(t);
-    const double u_cmd = controller_->step({t, y}, r);        // 2. control
+    // A probe at y is added to what the controller sees; one at u to the command (the limit
+    // check is on the controller's own output).
+    const double exc = probe_ ? probe_->at(k) : 0.0;
+    const double y_seen = probe_ && probe_->at_y() ? y + exc : y;
+    const double u_cmd = controller_->step({t, y_seen}, r);   // 2. control
     if (!std::isfinite(u_cmd)) { diverge("controller output is not finite"); break; }
     if (std::abs(u_cmd) > lim.max_abs_u_cmd) { diverge("controller output beyond limits.max_abs_u_cmd"); break; }
-    const double u = backend_->write(u_cmd);                  // 3-4. DAC, hysteresis jump
+    const double u = backend_->write(probe_ && probe_->at_u() ? u_cmd + probe_->command_offset(k) : u_cmd);  // 3-4. DAC, hysteresis jump
     double d = 0.0;
     for (const auto& dist : disturbances_)
       if (k >= dist.first_sample) d += dist.amplitude;
@@ -106,10 +120,12 @@ RunStatus Experiment::advance_impl(std::int64_t max_steps) noexcept {
       const auto internals = controller_->internals();
       const std::size_t n_int = std::min(internals.size(), columns_.size() - kFixedChannels);
       for (std::size_t j = 0; j < n_int; ++j) col[kFixedChannels + j][n] = internals[j];
+      if (exc_col_) exc_col_[n] = exc;
       trace_.commit_row();
-    } else {  // what metrics() and diagnostics() read from the trace's t, xd, x and u columns
-      metrics_acc_.add(t, r.xd, y, u);
+    } else {  // what metrics() and diagnostics() read from the trace's t, xd, x, x_true and u columns
+      metrics_acc_.add(t, r.xd, y, backend_->true_position(), u);
       diagnostics_acc_.add(t, u, y);
+      if (probe_) probe_->add(t, exc, u, y);
     }
     backend_->advance(cfg_.dt, d);                            // 5. integrate the sample
     ++done_;
@@ -124,12 +140,19 @@ RunStatus Experiment::advance_impl(std::int64_t max_steps) noexcept {
   return status_;
 }
 
-Metrics Experiment::metrics(double from, double to) const noexcept {
-  return compute_metrics(trace_.channel(0), trace_.channel(1), trace_.channel(2), trace_.channel(4),
-                         from, to);
+Metrics Experiment::metrics(double from, double to) const {
+  return compute_metrics(trace_.channel(0), trace_.channel(1), trace_.channel(2), trace_.channel(3),
+                         trace_.channel(4), from, to);
 }
 
-Metrics Experiment::metrics() const noexcept {
+std::optional<ProbeAnalysis> Experiment::loop_response() const {
+  if (!probe_) return std::nullopt;
+  if (recording_ == Recording::kMetricsOnly) return probe_->analyse();
+  return analyse_probe(cfg_, trace_.channel(0), trace_.channel(kProbeChannel), trace_.channel(4), trace_.channel(2),
+                       cfg_.metrics.from, cfg_.metrics.to);
+}
+
+Metrics Experiment::metrics() const {
   if (recording_ == Recording::kMetricsOnly) return metrics_acc_.result();
   return metrics(cfg_.metrics.from, cfg_.metrics.to);
 }

@@ -5,6 +5,7 @@
 // calls to advance().
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,7 @@
 #include "control/controller.hpp"
 #include "experiment/experiment_config.hpp"
 #include "experiment/metrics.hpp"
+#include "experiment/probe.hpp"
 #include "experiment/run_diagnostics.hpp"
 #include "experiment/trace_recorder.hpp"
 #include "signal/reference.hpp"
@@ -73,14 +75,20 @@ class Experiment {
   Recording recording() const noexcept { return recording_; }
 
   /// Metrics over the configured window: from the trace, or accumulated on line (kMetricsOnly).
-  Metrics metrics() const noexcept;
+  Metrics metrics() const;
   /// Diagnostics over the configured window, from the trace or accumulated on line.
   RunDiagnostics diagnostics() const;
   /// Metrics over any window [from, to), from the trace (no samples for kMetricsOnly).
-  Metrics metrics(double from, double to) const noexcept;
+  Metrics metrics(double from, double to) const;
+  /// The loop measured by the run's probe over the metrics window (S, T, PS/KS, margins), from
+  /// the trace or, for kMetricsOnly, from the window's samples the probe kept; nullopt without a
+  /// probe. Throws std::invalid_argument when the window is too short for the analysis.
+  std::optional<ProbeAnalysis> loop_response() const;
 
   /// Fixed channels recorded before the controller's internals.
   static constexpr std::size_t kFixedChannels = 7;  // t, xd, x, x_true, u, e, d
+  /// The channel of the probe (after the controller's signals, only when there is a probe).
+  static constexpr const char* kProbeChannel = "exc";
 
  private:
   bool diverge(const char* why) noexcept;
@@ -99,6 +107,8 @@ class Experiment {
     double amplitude;
   };
   std::vector<StepDisturbance> disturbances_;
+  std::optional<Probe> probe_;           // the loop probe, when the config has one
+  double* exc_col_ = nullptr;            // its trace column
   MetricsAccumulator metrics_acc_;       // kMetricsOnly: fed in the step loop
   DiagnosticsAccumulator diagnostics_acc_;
   std::int64_t settle_steps_, total_steps_;

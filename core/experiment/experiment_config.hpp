@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "plant/pea_stage.hpp"
+#include "signal/excitation.hpp"
 #include "signal/reference.hpp"
 
 namespace pealab {
@@ -72,6 +73,9 @@ struct ExperimentConfig {
   MetricsWindow metrics;
   DivergenceLimits limits;
   RealtimeConfig realtime;
+  /// A loop probe at the plant input or output (none by default): recorded as channel `exc`,
+  /// analysed by experiment/probe (S, T, PS/KS and margins).
+  ExcitationConfig excitation;
 
   /// Number of settle samples and of samples after t = 0.
   std::int64_t settle_steps() const noexcept { return std::llround(settle / dt); }

@@ -20,7 +20,9 @@
 #include "experiment/experiment.hpp"
 #include "experiment/experiment_config.hpp"
 #include "experiment/metrics.hpp"
+#include "experiment/run_diagnostics.hpp"
 #include "experiment/stage_variants.hpp"
+#include "signal/loop_response.hpp"
 
 namespace pealab {
 
@@ -52,9 +54,12 @@ inline constexpr std::string_view kIdentification = "identification";
 /// One experiment of the suite. `config` is complete (controller type and params filled in) and
 /// can be run by any runner (Experiment, or the server's run queue).
 struct SuiteJob {
-  std::string controller;  ///< "open_loop" | "pid_dob" | "asmc" | "olnn_smc"
-  std::string scenario;    ///< "sine_0.1hz" ... "hybrid_2+5hz", or "ident_1hz" / "ident_1+20hz"
+  std::string controller;  ///< "open_loop" | "pid_dob" | "asmc" | "olnn_smc" | pealab's
+  std::string scenario;    ///< "sine_0.1hz" ... "hybrid_2+5hz", "ident_1hz" / "ident_1+20hz", "loop_probe"
   Gains gains = Gains::kPaper;
+  /// A baseline (PID+DOB, ASMC) with its model-inverse feedforward (params' feedforward > 0):
+  /// the two-degree-of-freedom form of the baseline, tuned with it.
+  bool feedforward = false;
   std::string variant;     ///< a stage variant id (kNominal, kPerturbed, kRealistic) | kIdentification
   ExperimentConfig config;
   /// Identification only: the olnn_smc params (schema order) whose network learns from the
@@ -63,23 +68,32 @@ struct SuiteJob {
 };
 
 /// Tuned params (schema order) of a controller type tuned on a stage variant (GainSet::stage),
-/// or nullopt when there is no preset.
-using TunedParamsLookup =
-    std::function<std::optional<std::vector<double>>(std::string_view type, std::string_view stage)>;
+/// with or without its feedforward (baselines), or nullopt when there is no preset.
+using TunedParamsLookup = std::function<std::optional<std::vector<double>>(std::string_view type, std::string_view stage,
+                                                                           bool feedforward)>;
 
-/// The stage variant a job runs on: its variant, or nominal for the identification runs.
-std::string_view job_stage(std::string_view variant) noexcept;
+/// The stage variant a job runs on: its variant, or `home` (the gain set's stage: nominal for
+/// Table 1) for the identification runs.
+std::string_view job_stage(std::string_view variant, std::string_view home = kNominal) noexcept;
+/// The stage a gain set's claims are judged on: where its presets were tuned (nominal for Table 1).
+std::string_view home_stage(Gains g) noexcept;
 
 /// The suite for the given gain sets: per gain set, open loop + the compared controllers
-/// (suite_controllers()) on the five scenarios (nominal), the compared controllers on the five
-/// scenarios on every other stage variant (stage_variants(): perturbed, realistic), and two
-/// identification runs (1 Hz as in the paper; 1 + 20 Hz). Throws std::invalid_argument if tuned
-/// gains are asked for and a preset is missing.
+/// (suite_controllers(), each baseline also with its feedforward, and pealab's with a preset) on
+/// the five scenarios (nominal), the compared controllers on the five scenarios on every other
+/// stage variant (stage_variants(): perturbed, realistic), the loop probe of every compared
+/// controller on every stage (experiment/loop_probe: margins), and two identification runs on the
+/// gain set's home stage (1 Hz as in the paper; 1 + 20 Hz). Throws std::invalid_argument if tuned
+/// gains are asked for and a preset of the paper's three (without feedforward) is missing; a
+/// missing feedforward or pealab preset leaves those jobs out.
 std::vector<SuiteJob> paper_suite_jobs(std::span<const Gains> gains, const TunedParamsLookup& tuned);
 
 /// Outcome of one job. `finals` holds named scalars the claims use (e.g. "sat_fraction",
-/// "c_hat_ratio", "u_hat_fit", "k_s_hat"), and the metrics of the job's further windows as
-/// "<window id>_<metric>" (e.g. "after_step_e_max").
+/// "c_hat_ratio", "u_hat_fit", "k_s_hat"), the metrics of the job's further windows as
+/// "<window id>_<metric>" (e.g. "after_step_e_max"), the run's diagnostics as "diag_<figure>"
+/// (and "<window id>_diag_<figure>"), a probe job's margins as "margin_<name>" (e.g.
+/// "margin_ms_db"), and OLNN-STA's share of samples outside its boundary layer
+/// ("sta_outside_layer").
 struct SuiteJobResult {
   RunStatus status = RunStatus::kCompleted;
   Metrics metrics;
@@ -114,9 +128,16 @@ struct SuiteRow {
   SuiteWindow window;
   std::size_t job = 0;  ///< index of the job (and of its result) the row comes from
   Gains gains = Gains::kPaper;
+  bool feedforward = false;  ///< a baseline with its feedforward (SuiteJob::feedforward)
   RunStatus status = RunStatus::kCompleted;
   Metrics metrics;
+  /// The run's diagnostics over the row's window (rails, chatter, ADC range; warnings by
+  /// DiagnosticLimits): a row with `saturated()` is marked and never the best.
+  RunDiagnostics diagnostics;
+  LoopMargins margins;  ///< a loop_probe row's measured margins (NaN otherwise)
   std::vector<std::pair<std::string, double>> finals;
+  /// More than DiagnosticLimits::rail_warn of the window at a DAC rail.
+  bool saturated() const noexcept { return diagnostics.dac_rail_fraction > DiagnosticLimits{}.rail_warn; }
 };
 
 /// Whose claim a claim is: the paper's (Sections 6.1-6.3, abstract) or pealab's own check.
@@ -126,9 +147,10 @@ const char* to_string(ClaimOrigin o) noexcept;
 
 /// One claim with its verdict for one gain set.
 struct Claim {
-  std::string id;    ///< "erl_below_5pct", "erms_83p5pct_below", "smallest_emax_hybrid", "c_hat_near_m_over_a", "ranking_robust", "ranking_realistic"
+  std::string id;    ///< "erl_below_5pct", "erms_83p5pct_below", "smallest_emax_hybrid", "c_hat_near_m_over_a", "ranking_robust", "ranking_realistic", ...
   std::string text;  ///< the claim, as we test it
   Gains gains = Gains::kPaper;
+  std::string variant;  ///< the stage the claim is judged on (the gain set's home stage, or the other stage of a ranking check)
   bool holds = false;
   std::string evidence;  ///< the numbers behind the verdict
   ClaimOrigin origin = ClaimOrigin::kPaper;
@@ -166,6 +188,15 @@ std::span<const std::string_view> suite_sine_ids() noexcept;
 inline constexpr std::string_view kHybridId = "hybrid_2+5hz";
 /// The three compared controllers in Table 2's order (open loop is listed separately).
 std::span<const std::string_view> suite_controllers() noexcept;
+/// The baselines the suite also runs with their feedforward (PID+DOB, ASMC).
+std::span<const std::string_view> suite_feedforward_controllers() noexcept;
+/// A column of the suite's tables: a controller, with or without its feedforward.
+struct SuiteColumn {
+  std::string_view controller;
+  bool feedforward = false;
+};
+/// "PID+DOB", "PID+DOB + FF", ... (the registry's label, " + FF" for a feedforward column).
+std::string column_label(std::string_view controller, bool feedforward);
 /// pealab's controllers compared beside them with tuned gains (olnn_smc_v, olnn_sta): in a tuned
 /// gain set's jobs when the set has their preset; outside the paper's claims.
 std::span<const std::string_view> suite_pealab_controllers() noexcept;

@@ -9,7 +9,9 @@
 #include <string>
 
 #include "common/param_schema.hpp"
+#include "experiment/loop_probe.hpp"
 #include "experiment/paper_scenarios.hpp"
+#include "experiment/paper_suite.hpp"
 #include "experiment/stage_variants.hpp"
 #include "plant/pea_stage.hpp"
 
@@ -24,9 +26,10 @@ double uniform(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) *
 
 struct Space {
   std::string_view type;
-  std::span<const TuneDim> dims;
+  std::vector<TuneDim> dims;
   std::vector<std::size_t> index;  // schema index of each dim
-  std::vector<double> base;        // Table 1 defaults
+  std::vector<bool> integer;       // the parameter takes whole numbers only (rounded)
+  std::vector<double> base;        // Table 1 defaults with the target's fixed values
 
   std::vector<double> to_params(const std::vector<double>& z) const {
     std::vector<double> p = base;
@@ -34,6 +37,7 @@ struct Space {
       const auto& d = dims[i];
       const double zi = std::clamp(z[i], 0.0, 1.0);
       p[index[i]] = d.log ? std::exp(std::log(d.lo) + zi * (std::log(d.hi) - std::log(d.lo))) : d.lo + zi * (d.hi - d.lo);
+      if (integer[i]) p[index[i]] = std::clamp(std::round(p[index[i]]), std::ceil(d.lo), std::floor(d.hi));
     }
     return p;
   }
@@ -54,6 +58,31 @@ std::span<const TuneDim> tuning_space(std::string_view type) noexcept {
   return d ? d->tuning : std::span<const TuneDim>{};
 }
 
+std::vector<TuneDim> searched_dims(std::string_view type, const TuningTarget& target) {
+  std::vector<TuneDim> v;
+  for (const auto& d : tuning_space(type))
+    if (std::none_of(target.fixed.begin(), target.fixed.end(), [&](const auto& f) { return f.first == d.name; }))
+      v.push_back(d);
+  return v;
+}
+
+std::vector<double> base_params(std::string_view type, const TuningTarget& target) {
+  const ControllerInfo* info = find_controller(type);
+  if (!info) throw std::invalid_argument("unknown controller '" + std::string(type) + "'");
+  auto p = default_params(*info);
+  for (const auto& [name, value] : target.fixed) {
+    const auto idx = find_param(info->schema, name);
+    if (!idx) throw std::invalid_argument("fixed parameter '" + name + "' is not a parameter of " + std::string(type));
+    if (!param_in_range(info->schema[*idx], value))
+      throw std::invalid_argument("fixed parameter " + name + " = " + std::to_string(value) + " is out of range; allowed " +
+                                  describe_range(info->schema[*idx]));
+    p[*idx] = value;
+  }
+  if (auto e = check_controller_params(*info, p))
+    throw std::invalid_argument("fixed parameters: " + e->field + ": " + e->message);
+  return p;
+}
+
 std::vector<ExperimentConfig> tuning_runs(std::string_view type, std::span<const double> params,
                                           const TuningTarget& target) {
   const auto scenarios = paper_scenarios();
@@ -65,14 +94,23 @@ std::vector<ExperimentConfig> tuning_runs(std::string_view type, std::span<const
     if (std::none_of(scenarios.begin(), scenarios.end(), [&](const auto& s) { return s.id == id; }))
       throw std::invalid_argument("unknown scenario '" + id + "'; allowed: the ids of GET /api/presets");
   std::vector<ExperimentConfig> v;
-  for (const auto& s : scenarios) {
-    if (!wanted(s.id)) continue;
-    ExperimentConfig c = s.config;
+  auto add = [&](ExperimentConfig c) {
     apply_stage_variant(c.backend, target.stage);
     c.controller.type = std::string(type);
     c.controller.params.assign(params.begin(), params.end());
     v.push_back(std::move(c));
+  };
+  for (const auto& s : scenarios)
+    if (wanted(s.id)) add(s.config);
+  if (target.step_emax_weight > 0.0) {  // the step run: its window is the one after the step
+    auto c = find_paper_scenario(kHybridId)->config;
+    const auto windows = suite_windows(kHybridId);
+    c.metrics.from = windows.back().from;
+    c.metrics.to = windows.back().to;
+    c.scenario = std::string(kStepRunId);
+    add(std::move(c));
   }
+  if (std::isfinite(target.max_ms_db)) add(loop_probe_config());
   return v;
 }
 
@@ -97,15 +135,54 @@ double run_cost(const Experiment& exp) noexcept {
   return std::log10(std::max(m.e_rms, 1e-7)) + 2.0 * sat_share + chatter;
 }
 
+RunScore score_run(const Experiment& exp) {
+  const auto& sc = exp.config().scenario;
+  RunScore s;
+  if (sc == kLoopProbeId) {
+    s.role = RunScore::Role::kProbe;
+    s.ms_db = probe_ms_db(exp);
+    return s;
+  }
+  if (sc == kStepRunId) {
+    s.role = RunScore::Role::kStep;
+    const Metrics m = exp.metrics();
+    if (exp.status() != RunStatus::kCompleted || !std::isfinite(m.e_max)) {
+      s.cost = kDivergedCost;
+      return s;
+    }
+    s.cost = std::log10(std::max(m.e_max, 1e-7)) + 2.0 * exp.diagnostics().dac_rail_fraction;
+    return s;
+  }
+  s.cost = run_cost(exp);
+  return s;
+}
+
+double candidate_cost(std::span<const RunScore> scores, const TuningTarget& target) {
+  double sum = 0.0, weight = 0.0, ms = NAN;
+  bool probed = false;
+  for (const auto& s : scores) {
+    if (s.role == RunScore::Role::kProbe) {
+      probed = true;
+      ms = s.ms_db;
+      continue;
+    }
+    const double w = s.role == RunScore::Role::kStep ? target.step_emax_weight : 1.0;
+    sum += w * s.cost;
+    weight += w;
+  }
+  if (probed && !(ms <= target.max_ms_db))  // infeasible: above every feasible, converging candidate
+    return kDivergedCost + (std::isfinite(ms) ? std::min(1.0, (ms - target.max_ms_db) / 10.0) : 1.0);
+  return weight > 0.0 ? sum / weight : kDivergedCost;
+}
+
 double tuning_cost(std::string_view type, std::span<const double> params, const TuningTarget& target) {
-  double sum = 0.0;
-  const auto runs = tuning_runs(type, params, target);
-  for (const auto& cfg : runs) {
+  std::vector<RunScore> scores;
+  for (const auto& cfg : tuning_runs(type, params, target)) {
     Experiment exp(cfg);
     exp.run();
-    sum += run_cost(exp);
+    scores.push_back(score_run(exp));
   }
-  return sum / static_cast<double>(runs.size());
+  return candidate_cost(scores, target);
 }
 
 namespace {
@@ -113,16 +190,17 @@ struct SearchStopped {};  // thrown by the evaluator when the observer says stop
 }  // namespace
 
 TuneResult tune(std::string_view type, int budget, std::uint64_t seed, const BatchCost& cost,
-                const TuneObserver& observe) {
-  const auto dims = tuning_space(type);
+                const TuneObserver& observe, const TuningTarget& target) {
+  const auto dims = searched_dims(type, target);
   const ControllerInfo* info = find_controller(type);
   if (dims.empty() || !info) throw std::invalid_argument("no tuning space for controller '" + std::string(type) + "'");
   if (budget < 2) throw std::invalid_argument("budget must be at least 2");
-  Space sp{type, dims, {}, default_params(*info)};
+  Space sp{type, dims, {}, {}, base_params(type, target)};
   for (const auto& d : dims) {
     const auto idx = find_param(info->schema, d.name);
     if (!idx) throw std::logic_error("tuning space names an unknown parameter");
     sp.index.push_back(*idx);
+    sp.integer.push_back(info->schema[*idx].integer);
   }
   const std::size_t D = dims.size();
   std::mt19937_64 rng(seed);
@@ -256,8 +334,8 @@ TuneResult tune(std::string_view type, int budget, std::uint64_t seed, const Bat
   return res;
 }
 
-int fair_budget(std::string_view type, int per_dim) noexcept {
-  return per_dim * static_cast<int>(tuning_space(type).size());
+int fair_budget(std::string_view type, int per_dim, const TuningTarget& target) {
+  return per_dim * static_cast<int>(searched_dims(type, target).size());
 }
 
 SeedConvergence seed_convergence(std::uint64_t seed, const TuneResult& r, std::size_t max_steps) {

@@ -7,7 +7,13 @@
 // Objective: the mean over the paper's four sine scenarios (steady windows) of
 //   log10(e_rms / 1 um) + 2 * (share of the window the DAC is saturated)
 //     + max(0, log10(du_max / 0.1 V))   (chattering: largest input jump between samples),
-// a diverged run costing 4 (as if e_rms were 10 mm).
+// a diverged run costing 4 (as if e_rms were 10 mm). Optionally weighted with the hybrid test's
+// e_max after the input step (TuningTarget::step_emax_weight w: the weighted mean with weight w
+// for log10(e_max / 1 um) + 2 * saturated share over 2.5-5 s).
+// Robustness: each candidate's loop is measured by the probe run of experiment/loop_probe; a
+// peak sensitivity Ms above TuningTarget::max_ms_db (default 6 dB, Ms <= 2) makes it infeasible:
+// its cost is 4 + min(1, (Ms - limit)/10 dB), above every feasible candidate that does not
+// diverge, and lower the closer it is to the limit (the search finds its way back).
 // Method: random search over the controller's tuning space (log-uniform where the range spans
 // decades) with the Table 1 point as candidate 0, for half the budget; then Nelder-Mead in the
 // normalised box from the best point (restarted with a smaller simplex when it collapses) for
@@ -30,19 +36,51 @@ namespace pealab {
 /// the identified values; empty for open_loop or unknown types).
 std::span<const TuneDim> tuning_space(std::string_view type) noexcept;
 
+/// The scenario tag of tuning's step run (the hybrid test over its after-the-step window).
+inline constexpr std::string_view kStepRunId = "hybrid_2+5hz_after_step";
+
+/// The default robustness limit: Ms <= 2 (6 dB), a common limit (e.g. systune's margin goals).
+inline constexpr double kDefaultMaxMsDb = 6.0;
+
 /// What candidates are costed on: paper scenario ids (empty = the four sines) on a named stage
-/// variant (experiment/stage_variants.hpp).
+/// variant (experiment/stage_variants.hpp), under the Ms limit, with the step's weight.
 struct TuningTarget {
   std::vector<std::string> scenarios;
   std::string stage = "nominal";
+  /// Parameters held at a value and left out of the search (e.g. {"feedforward", 0}: the paper's
+  /// one-degree-of-freedom PID+DOB).
+  std::vector<std::pair<std::string, double>> fixed;
+  /// dB: a candidate whose measured Ms exceeds it is infeasible; +inf: no probe run, no limit.
+  double max_ms_db = kDefaultMaxMsDb;
+  /// Weight of the hybrid test's e_max after the step beside the scenarios (each weight 1).
+  double step_emax_weight = 0.0;
 };
 
-/// The objective's runs for one candidate: the target's scenarios with `params`. Throws
-/// std::invalid_argument naming an unknown scenario id or stage variant.
+/// The dimensions a search over `target` moves: the type's tuning space without the fixed ones.
+std::vector<TuneDim> searched_dims(std::string_view type, const TuningTarget& target = {});
+/// The point the search starts from and every candidate's unsearched values: the schema defaults
+/// (Table 1) with the target's fixed values. Throws std::invalid_argument naming an unknown
+/// parameter or a value out of its schema range.
+std::vector<double> base_params(std::string_view type, const TuningTarget& target = {});
+
+/// The objective's runs for one candidate: the target's scenarios with `params`, then the step
+/// run (when weighted; its metrics window is the one after the step) and the loop probe (when
+/// limited). Throws std::invalid_argument naming an unknown scenario id or stage variant.
 std::vector<ExperimentConfig> tuning_runs(std::string_view type, std::span<const double> params,
                                           const TuningTarget& target = {});
-/// Cost of one finished run (see the objective above).
+/// Cost of one finished scenario run (see the objective above).
 double run_cost(const Experiment& exp) noexcept;
+
+/// What one finished run of tuning_runs() contributes to its candidate's cost.
+struct RunScore {
+  enum class Role { kScenario, kStep, kProbe } role = Role::kScenario;
+  double cost = 0.0;     ///< kScenario: run_cost; kStep: log10(e_max after the step) + 2 saturated share
+  double ms_db = NAN;    ///< kProbe: the measured Ms (+inf when the probe run failed)
+};
+/// The score of a finished run of tuning_runs() (its role from its scenario tag).
+RunScore score_run(const Experiment& exp);
+/// A candidate's cost from the scores of its runs (any order of roles; same order, same result).
+double candidate_cost(std::span<const RunScore> scores, const TuningTarget& target);
 /// Runs the objective sequentially (reference evaluator): mean of run_cost over tuning_runs.
 double tuning_cost(std::string_view type, std::span<const double> params, const TuningTarget& target = {});
 
@@ -71,10 +109,11 @@ struct TuneProgress {
 /// Called after every batch (on the caller's thread); returning false stops the search early.
 using TuneObserver = std::function<bool(const TuneProgress&)>;
 
-/// Searches `type`'s tuning space with `budget` evaluations from `seed`.
+/// Searches `type`'s tuning space (without the target's fixed parameters) with `budget`
+/// evaluations from `seed`; every candidate holds the target's fixed values.
 /// Throws std::invalid_argument for a type without a tuning space or a budget below 2.
 TuneResult tune(std::string_view type, int budget, std::uint64_t seed, const BatchCost& cost,
-                const TuneObserver& observe = {});
+                const TuneObserver& observe = {}, const TuningTarget& target = {});
 
 // ---- Fair budgets and the convergence report -------------------------------------------------
 //
@@ -84,8 +123,8 @@ TuneResult tune(std::string_view type, int budget, std::uint64_t seed, const Bat
 // and the random phase the same number of samples per dimension; an equal total budget would
 // search 13 dimensions with 2.6x fewer evaluations per dimension than 5.
 
-/// budget = per_dim x (tuned dimensions of `type`); 0 for a type without a tuning space.
-int fair_budget(std::string_view type, int per_dim) noexcept;
+/// budget = per_dim x (dimensions searched for `target`); 0 for a type without a tuning space.
+int fair_budget(std::string_view type, int per_dim, const TuningTarget& target = {});
 
 /// One seed's search, summarised: the best-so-far curve as its steps (exact: the curve is a
 /// non-increasing step function, so it is the list of evaluations where it improved, plus the

@@ -33,7 +33,7 @@ Setpoint Reference::eval(double t) const noexcept {
       Setpoint s{c.offset, 0.0, 0.0};
       for (const Tone& tone : c.tones) {
         const double w = kTwoPi * tone.frequency;
-        const double cs = std::cos(w * t), sn = std::sin(w * t);
+        const double cs = std::cos(w * t + tone.phase), sn = std::sin(w * t + tone.phase);
         s.xd -= tone.amplitude * cs;
         s.xd_dot += tone.amplitude * w * sn;
         s.xd_ddot += tone.amplitude * w * w * cs;

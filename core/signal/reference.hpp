@@ -13,10 +13,11 @@ struct Setpoint {
   double xd_ddot = 0.0;
 };
 
-/// One cosine component of a multisine.
+/// One cosine component of a multisine: amplitude cos(2 pi frequency t + phase).
 struct Tone {
   double amplitude = 0.0;  ///< um
   double frequency = 0.0;  ///< Hz
+  double phase = 0.0;      ///< rad (0: every tone starts at its lowest point, as the hybrid test)
 };
 
 /// Typed description of a reference (validated at the JSON edge).
@@ -29,6 +30,11 @@ struct ReferenceConfig {
   double sweep_time = 5.0;  ///< s, chirp sweep duration (frequency_end is held afterwards)
   double offset = 5.0;      ///< um
   std::vector<Tone> tones;  ///< multisine components
+  /// Multisine: the declared period (s) when every tone is a whole multiple of 1/period, so the
+  /// signal repeats exactly and a frequency response can be taken over whole periods without a
+  /// window (signal/frf: estimate_periodic). 0 = not declared (analysed with Welch's method).
+  /// Checked at the JSON edge (each frequency x period an integer, period a whole number of dt).
+  double period = 0.0;
   double initial = 3.0;     ///< um, step value before `time`
   double final_value = 7.0; ///< um, step value from `time` on
   double time = 0.0;        ///< s, step time

@@ -38,6 +38,12 @@ SuiteJobResult stored_result(const db::RunRow& row) {
       r.metrics.u_rms = number_or_nan(m, "u_rms");
       r.metrics.du_max = number_or_nan(m, "du_max");
       r.metrics.stroke = number_or_nan(m, "stroke");
+      r.metrics.e_rms_true = number_or_nan(m, "e_rms_true");
+      r.metrics.e_max_true = number_or_nan(m, "e_max_true");
+      r.metrics.e_rl_true = number_or_nan(m, "e_rl_true");
+      r.metrics.e_max_run = number_or_nan(m, "e_max_run");
+      r.metrics.e_rms_transient = number_or_nan(m, "e_rms_transient");
+      r.metrics.settling_time = number_or_nan(m, "settling_time");
       r.metrics.samples = m.value("samples", std::size_t{0});
     }
   }
@@ -77,10 +83,10 @@ Response Api::create_suite(const Request& req) const {
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     const SuiteJob& job = jobs[i];
     ExperimentConfig cfg = job.config;
-    cfg.name = "paper suite: " + job.controller + " " + job.scenario + " (" + to_string(job.gains) +
+    cfg.name = "paper suite: " + job.controller + (job.feedforward ? "+ff" : "") + " " + job.scenario + " (" + to_string(job.gains) +
                (job.variant == kNominal ? "" : ", " + job.variant) + ")";
-    Json descriptor = {{"index", i}, {"controller", job.controller}, {"scenario", job.scenario},
-                       {"gains", to_string(job.gains)}, {"variant", job.variant}};
+    Json descriptor = {{"index", i}, {"controller", job.controller}, {"feedforward", job.feedforward},
+                       {"scenario", job.scenario}, {"gains", to_string(job.gains)}, {"variant", job.variant}};
     // The finals the claims need, computed by the worker from the finished experiment.
     runs::Summarizer summarize = [job](const Experiment& exp) {
       Json finals = Json::object();
@@ -148,6 +154,7 @@ Json evaluate(const Json& descriptors, const std::vector<db::RunRow>& rows) {
     job.controller = d.value("controller", "");
     job.scenario = d.value("scenario", "");
     job.gains = parse_gains(d.value("gains", "paper")).value_or(Gains::kPaper);
+    job.feedforward = d.value("feedforward", false);
     job.variant = d.value("variant", std::string(kNominal));
     jobs.push_back(std::move(job));
     results.push_back(stored_result(rows[i]));

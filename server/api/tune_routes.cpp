@@ -18,7 +18,16 @@ using http::Response;
 
 namespace {
 
-constexpr const char* kFields = "controller, budget, seed, scenarios, stage, name";
+constexpr const char* kFields = "controller, budget, seed, scenarios, stage, name, max_ms_db, objective, fixed";
+
+// The objective's default scenario ids (the four sines): the paper scenarios among the runs.
+std::vector<std::string> default_scenarios(const std::string& type) {
+  std::vector<std::string> ids;
+  TuningTarget t;
+  t.max_ms_db = INFINITY;
+  for (const auto& cfg : tuning_runs(type, default_params(*find_controller(type)), t)) ids.push_back(cfg.scenario);
+  return ids;
+}
 
 std::string join(const std::vector<std::string>& v) {
   std::string s;
@@ -54,9 +63,9 @@ Json tune_choices() {
   Json defaults = Json::array();
   const auto tunable = tunable_controllers();
   if (!tunable.empty())
-    for (const auto& cfg : tuning_runs(tunable.front(), default_params(*find_controller(tunable.front())))) defaults.push_back(cfg.scenario);
+    for (const auto& id : default_scenarios(tunable.front())) defaults.push_back(id);
   return {{"controllers", tunable}, {"scenarios", scenarios}, {"default_scenarios", defaults}, {"stages", stages},
-          {"default_stage", "nominal"}};
+          {"default_stage", "nominal"}, {"default_max_ms_db", kDefaultMaxMsDb}};
 }
 
 }  // namespace
@@ -64,7 +73,8 @@ Json tune_choices() {
 studies::TuneRequest parse_tune_request(const Json& body) {
   if (!body.is_object()) throw ApiError(400, "expected an object {" + std::string(kFields) + "}");
   for (const auto& [k, v] : body.items())
-    if (k != "controller" && k != "budget" && k != "seed" && k != "scenarios" && k != "stage" && k != "name")
+    if (k != "controller" && k != "budget" && k != "seed" && k != "scenarios" && k != "stage" && k != "name" &&
+        k != "max_ms_db" && k != "objective" && k != "fixed")
       throw ApiError(400, k + ": unknown field (allowed: " + kFields + ")", k);
   studies::TuneRequest q;
 
@@ -96,8 +106,42 @@ studies::TuneRequest parse_tune_request(const Json& body) {
     }
   } else {
     // The objective's default scenarios (tuning.hpp: the four sines), named so the job says what it ran.
-    for (const auto& cfg : tuning_runs(q.controller, default_params(*find_controller(q.controller))))
-      q.scenarios.push_back(cfg.scenario);
+    q.scenarios = default_scenarios(q.controller);
+  }
+
+  // Robustness: the Ms limit (dB; null = none).
+  if (body.contains("max_ms_db")) {
+    const Json& m = body["max_ms_db"];
+    if (m.is_null()) q.max_ms_db = INFINITY;
+    else if (!m.is_number() || !std::isfinite(m.get<double>()) || m.get<double>() < 0.0 || m.get<double>() > 100.0)
+      throw ApiError(400, "max_ms_db: expected a number of dB in [0, 100] (or null: no limit), got " + m.dump(), "max_ms_db");
+    else q.max_ms_db = m.get<double>();
+  }
+  if (body.contains("objective")) {
+    const Json& o = body["objective"];
+    if (!o.is_object()) throw ApiError(400, "objective: expected an object like {\"step_emax_weight\": 1}", "objective");
+    for (const auto& [k, v] : o.items()) {
+      if (k != "step_emax_weight") throw ApiError(400, "objective." + k + ": unknown field (allowed: step_emax_weight)", "objective." + k);
+      if (!v.is_number() || !std::isfinite(v.get<double>()) || v.get<double>() < 0.0 || v.get<double>() > 100.0)
+        throw ApiError(400, "objective.step_emax_weight: expected a number in [0, 100], got " + v.dump(),
+                       "objective.step_emax_weight");
+      q.step_emax_weight = v.get<double>();
+    }
+  }
+  if (body.contains("fixed")) {
+    const Json& f = body["fixed"];
+    if (!f.is_object()) throw ApiError(400, "fixed: expected an object {\"name\": value} (e.g. {\"feedforward\": 0})", "fixed");
+    for (const auto& [k, v] : f.items()) {
+      if (!v.is_number()) throw ApiError(400, "fixed." + k + ": expected a number, got " + v.dump(), "fixed." + k);
+      q.fixed.emplace_back(k, v.get<double>());
+    }
+    try {
+      base_params(q.controller, q.target());
+    } catch (const std::invalid_argument& e) {
+      throw ApiError(400, std::string("fixed: ") + e.what(), "fixed");
+    }
+    if (searched_dims(q.controller, q.target()).empty())
+      throw ApiError(400, "fixed: leaves nothing of " + q.controller + "'s tuning space to search", "fixed");
   }
 
   std::vector<std::string> stages;

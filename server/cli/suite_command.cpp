@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <functional>
 #include <cstdio>
 #include <iostream>
 #include <optional>
@@ -9,6 +10,7 @@
 
 #include "cli/commands.hpp"
 #include "control/controller.hpp"
+#include "experiment/loop_probe.hpp"
 #include "experiment/paper_scenarios.hpp"
 #include "experiment/paper_suite.hpp"
 #include "json/suite_json.hpp"
@@ -32,17 +34,13 @@ std::string num(const char* f, double v) {
   return b;
 }
 
-const SuiteRow* find(const SuiteReport& rep, Gains g, std::string_view c, std::string_view s, std::string_view v,
+const SuiteRow* find(const SuiteReport& rep, Gains g, const SuiteColumn& c, std::string_view s, std::string_view v,
                      std::string_view window) {
   for (const auto& r : rep.rows)
-    if (r.gains == g && r.controller == c && r.scenario == s && r.variant == v && r.window.id == window) return &r;
+    if (r.gains == g && r.controller == c.controller && r.feedforward == c.feedforward && r.scenario == s &&
+        r.variant == v && r.window.id == window)
+      return &r;
   return nullptr;
-}
-
-std::string cell(const SuiteRow* r, double Metrics::*m, const char* f, double paper, bool show_paper) {
-  std::string s = !r ? "missing" : (r->status == RunStatus::kCompleted ? num(f, r->metrics.*m) : to_string(r->status));
-  if (show_paper && std::isfinite(paper)) s += " (" + num(f, paper) + ")";
-  return s;
 }
 
 // Table 2's short column label of a paper scenario ("1 Hz", "Hybrid"), from core's scenario list.
@@ -52,39 +50,86 @@ std::string scenario_label(std::string_view id) {
   return std::string(id);
 }
 
-// One stage variant's Table 2 analogue. Nominal: open loop too, and the paper's number beside
-// ours where the paper reports that reading (the hybrid e_max: after the step only).
+// One stage variant's Table 2 analogue: measured and true errors side by side, the start-up,
+// the measured loop margins. Nominal: open loop too, and the paper's number beside ours where
+// the paper reports that reading (the hybrid e_max: after the step only). A row that sat at a
+// DAC rail for more than 1 % of its window is marked "⚠" and never the row's best (bold).
 void table(std::ostream& os, const SuiteReport& rep, Gains g, std::string_view variant) {
   const bool nominal = variant == kNominal;
-  std::vector<std::string_view> cols;
-  if (nominal) cols.push_back("open_loop");
-  for (auto c : suite_controllers()) cols.push_back(c);
-  for (auto c : suite_pealab_controllers())  // with tuned gains, where the set has their preset
-    if (std::any_of(rep.rows.begin(), rep.rows.end(), [&](const SuiteRow& r) { return r.gains == g && r.controller == c; }))
-      cols.push_back(c);
-  os << "| Errors | |";
-  for (auto c : cols) {
-    const ControllerInfo* info = find_controller(c);
-    os << ' ' << (info ? info->label : c) << " |";
+  std::vector<SuiteColumn> cols;
+  auto present = [&](const SuiteColumn& c) {
+    return std::any_of(rep.rows.begin(), rep.rows.end(), [&](const SuiteRow& r) {
+      return r.gains == g && r.controller == c.controller && r.feedforward == c.feedforward && r.variant == variant;
+    });
+  };
+  if (nominal) cols.push_back({"open_loop", false});
+  for (auto c : suite_controllers()) {
+    cols.push_back({c, false});
+    if (std::find(suite_feedforward_controllers().begin(), suite_feedforward_controllers().end(), c) !=
+            suite_feedforward_controllers().end() && present({c, true}))
+      cols.push_back({c, true});
   }
+  for (auto c : suite_pealab_controllers())  // with tuned gains, where the set has their preset
+    if (present({c, false})) cols.push_back({c, false});
+  os << "| Errors | |";
+  for (const auto& c : cols) os << ' ' << column_label(c.controller, c.feedforward) << " |";
   os << "\n|---|---|";
   for (std::size_t i = 0; i < cols.size(); ++i) os << "---|";
   os << "\n";
-  auto line = [&](const char* metric, std::string_view scen, const SuiteWindow& w, double Metrics::*m, const char* f,
-                  double PaperNumbers::*pm) {
+  // One line: `value` of each column's row; the best (lowest, `best`) of the rows that completed
+  // without saturating is bold, open loop excepted.
+  auto line = [&](const std::string& metric, std::string_view scen, const SuiteWindow& w,
+                  const std::function<double(const SuiteRow&)>& value, const char* f, bool best,
+                  double PaperNumbers::*pm = nullptr) {
     const bool windows = suite_windows(scen).size() > 1;  // name the window where a job has several
     os << "| " << metric << " | " << scenario_label(scen) << (windows ? ", " + w.label : std::string()) << " |";
-    const bool paper_reading = nominal && w.id != kWholeWindow;
-    for (auto c : cols) {
-      const auto p = paper_table2(c, scen);
-      os << ' ' << cell(find(rep, g, c, scen, variant, w.id), m, f, p ? (*p).*pm : NAN, paper_reading) << " |";
+    const bool paper_reading = nominal && w.id != kWholeWindow && pm;
+    double lo = INFINITY;
+    for (const auto& c : cols) {
+      const SuiteRow* r = find(rep, g, c, scen, variant, w.id);
+      if (best && r && c.controller != "open_loop" && r->status == RunStatus::kCompleted && !r->saturated())
+        lo = std::min(lo, value(*r));
+    }
+    for (const auto& c : cols) {
+      const SuiteRow* r = find(rep, g, c, scen, variant, w.id);
+      std::string cell = !r ? "missing" : (r->status == RunStatus::kCompleted ? num(f, value(*r)) : to_string(r->status));
+      if (r && r->status == RunStatus::kCompleted && best && c.controller != "open_loop" && !r->saturated() &&
+          value(*r) == lo && std::isfinite(lo))
+        cell = "**" + cell + "**";
+      if (r && r->saturated()) cell += " ⚠";
+      if (paper_reading && !c.feedforward)
+        if (const auto p = paper_table2(c.controller, scen); p && std::isfinite((*p).*pm)) cell += " (" + num(f, (*p).*pm) + ")";
+      os << ' ' << cell << " |";
     }
     os << "\n";
   };
-  for (auto id : suite_sine_ids()) line("e_RL (%)", id, suite_windows(id).front(), &Metrics::e_rl, "%.4g", &PaperNumbers::e_rl);
+  auto m = [](double Metrics::*f) { return [f](const SuiteRow& r) { return r.metrics.*f; }; };
+  for (auto id : suite_sine_ids()) line("e_RL (%)", id, suite_windows(id).front(), m(&Metrics::e_rl), "%.4g", true, &PaperNumbers::e_rl);
+  for (auto id : suite_sine_ids()) {
+    line("e_rms (um)", id, suite_windows(id).front(), m(&Metrics::e_rms), "%.3g", true, &PaperNumbers::e_rms);
+    line("e_rms true (um)", id, suite_windows(id).front(), m(&Metrics::e_rms_true), "%.3g", true);
+  }
+  for (const auto& w : suite_windows(kHybridId)) {
+    line("e_max (um)", kHybridId, w, m(&Metrics::e_max), "%.3g", true, &PaperNumbers::e_max);
+    line("e_max true (um)", kHybridId, w, m(&Metrics::e_max_true), "%.3g", true);
+  }
   for (auto id : suite_sine_ids())
-    line("e_rms (um)", id, suite_windows(id).front(), &Metrics::e_rms, "%.3g", &PaperNumbers::e_rms);
-  for (const auto& w : suite_windows(kHybridId)) line("e_max (um)", kHybridId, w, &Metrics::e_max, "%.3g", &PaperNumbers::e_max);
+    line("start-up e_rms, 0-0.2 s (um)", id, suite_windows(id).front(), m(&Metrics::e_rms_transient), "%.3g", true);
+  for (auto id : suite_sine_ids())
+    line("within 2 e_max after (s)", id, suite_windows(id).front(), m(&Metrics::settling_time), "%.3g", true);
+  const auto probe = suite_windows(kLoopProbeId).front();
+  auto mg = [](double LoopMargins::*f) { return [f](const SuiteRow& r) { return r.margins.*f; }; };
+  line("Ms (dB)", kLoopProbeId, probe, mg(&LoopMargins::ms_db), "%.3g", false);
+  line("phase margin (deg)", kLoopProbeId, probe, mg(&LoopMargins::pm_deg), "%.3g", false);
+  line("gain margin (dB)", kLoopProbeId, probe, mg(&LoopMargins::gm_db), "%.3g", false);
+  line("crossover (Hz)", kLoopProbeId, probe, mg(&LoopMargins::f_crossover), "%.4g", false);
+  // OLNN-STA: how often its super-twisting term is outside its boundary layer (else it is linear).
+  std::string sta;
+  for (auto id : suite_sine_ids())
+    if (const SuiteRow* r = find(rep, g, {"olnn_sta", false}, id, variant, suite_windows(id).front().id))
+      for (const auto& [k, v] : r->finals)
+        if (k == "sta_outside_layer") sta += (sta.empty() ? "" : ", ") + scenario_label(id) + " " + num("%.2f %%", 100.0 * v);
+  if (!sta.empty()) os << "\nOLNN-STA's |sigma| beyond its boundary layer phi (steady windows): " << sta << ".\n";
 }
 
 // How a tuned set was searched, from its presets' convergence reports (objective units: decades
@@ -94,20 +139,27 @@ void tuning_note(std::ostream& os, Gains g) {
   const auto t = presets::tuning_json(one);
   if (!t.contains(to_string(g))) return;
   os << "Tuning on the " << gain_set(g).stage << " stage (objective in decades of e_rms):";
-  std::vector<std::string_view> types(suite_controllers().begin(), suite_controllers().end());
-  types.insert(types.end(), suite_pealab_controllers().begin(), suite_pealab_controllers().end());
-  for (auto c : types) {
+  std::vector<SuiteColumn> types;
+  for (auto c : suite_controllers()) {
+    types.push_back({c, false});
+    types.push_back({c, true});
+  }
+  for (auto c : suite_pealab_controllers()) types.push_back({c, false});
+  for (const auto& col : types) {
     const auto& per = t[to_string(g)];
-    if (!per.contains(std::string(c))) continue;
-    const auto& d = per[std::string(c)];
-    const ControllerInfo* info = find_controller(c);
-    os << ' ' << (info ? info->label : c) << ' ';
+    const std::string key = std::string(col.controller) + (col.feedforward ? "_ff" : "");
+    if (!per.contains(key)) continue;
+    const auto& d = per[key];
+    os << ' ' << column_label(col.controller, col.feedforward) << ' ';
     if (d.contains("convergence")) {
       const auto& cv = d["convergence"];
       os << cv.value("budget", 0) << " evaluations (" << cv.value("dims", 0) << " dims x " << cv.value("budget_per_dim", 0)
          << ") x " << cv["seeds"].size() << " seeds, best seed " << cv.value("best_seed", 0) << " cost "
          << num("%.3f", d.value("cost", NAN)) << ", spread " << num("%.3f", cv.value("spread", NAN))
-         << ", last-quarter gain <= " << num("%.3f", cv.value("worst_late_improvement", NAN)) << ";";
+         << ", last-quarter gain <= " << num("%.3f", cv.value("worst_late_improvement", NAN));
+      if (d.contains("margins") && d["margins"].is_object() && d["margins"].value("ms_db", nlohmann::json()).is_number())
+        os << ", Ms " << num("%.2f", d["margins"]["ms_db"].get<double>()) << " dB";
+      os << ";";
     } else {
       os << d.value("budget", 0) << " evaluations, one seed (no convergence report);";
     }
@@ -129,12 +181,15 @@ void markdown(std::ostream& os, const SuiteReport& rep, const std::vector<Gains>
          << "), same gains:\n\n";
       table(os, rep, g, v.id);
     }
+    os << "\n⚠: more than 1 % of the window at a DAC rail (the stage did not get the command; never the best). "
+          "Bold: the row's lowest of the controllers that completed without saturating.\n";
     os << "\nClaims (" << to_string(g) << " gains):\n\n";
     int k = 1;
     for (const auto& c : rep.claims) {
       if (c.gains != g) continue;
       os << k++ << ". **" << (c.holds ? "holds" : "does not hold here") << "**"
-         << (c.origin == ClaimOrigin::kPealab ? " (pealab's check)" : "") << ": " << c.text << ". " << c.evidence << ".\n";
+         << (c.origin == ClaimOrigin::kPealab ? " (pealab's check)" : "") << " [" << c.variant << " stage]: " << c.text
+         << ". " << c.evidence << ".\n";
     }
     os << "\n";
   }

@@ -122,7 +122,9 @@ const json& member(const json& j, std::string_view key) {
   return it == j.end() || it->is_null() ? kEmpty : *it;
 }
 
-ReferenceConfig parse_reference(const json& j, const std::string& path) {
+// A reference, or a probe's waveform (`probe`: its offset defaults to 0 and its amplitudes are in
+// `unit`, V for a probe at the plant input).
+ReferenceConfig parse_reference(const json& j, const std::string& path, bool probe = false, std::string_view unit = "um") {
   require_object(j, path);
   using T = ReferenceConfig::Type;
   ReferenceConfig r;
@@ -130,43 +132,60 @@ ReferenceConfig parse_reference(const json& j, const std::string& path) {
   const std::string tp = join(path, "type");
   constexpr double kPos = 1e4;  // um: far beyond any stroke, keeps arithmetic sane
   const auto& S = experiment_schema();
+  // The field as declared, with a probe's offset default and unit.
+  auto spec = [&](FieldSpec f) {
+    if (probe && f.name == "offset") f.def = 0.0;
+    if (f.unit == "um") f.unit = std::string(unit);
+    return f;
+  };
   if (type == "sine" || type == "triangle") {
     check_keys(j, path, {"type", "amplitude", "frequency", "offset"});
     r.type = type == "sine" ? T::kSine : T::kTriangle;
     const auto& F = ref_fields(type);
-    r.amplitude = number(j, path, field(F, "amplitude"));
-    r.frequency = number(j, path, field(F, "frequency"));
-    r.offset = number(j, path, field(F, "offset"));
+    r.amplitude = number(j, path, spec(field(F, "amplitude")));
+    r.frequency = number(j, path, spec(field(F, "frequency")));
+    r.offset = number(j, path, spec(field(F, "offset")));
   } else if (type == "multisine") {
-    check_keys(j, path, {"type", "offset", "tones"});
+    check_keys(j, path, {"type", "offset", "tones", "period"});
     r.type = T::kMultisine;
-    r.offset = number(j, path, field(ref_fields(type), "offset"));
+    r.offset = number(j, path, spec(field(ref_fields(type), "offset")));
+    r.period = number(j, path, field(ref_fields(type), "period"));
     const json& tones = member(j, "tones");
     const std::string tpath = join(path, "tones");
-    if (!tones.is_array() || tones.empty() || tones.size() > S.max_tones)
-      throw ConfigError(tpath, "expected an array of 1 to 64 {amplitude, frequency} objects");
+    const std::size_t max_tones = probe ? S.max_probe_tones : S.max_tones;
+    if (!tones.is_array() || tones.empty() || tones.size() > max_tones)
+      throw ConfigError(tpath, "expected an array of 1 to " + std::to_string(max_tones) +
+                                   " {amplitude, frequency, phase} objects");
     for (std::size_t i = 0; i < tones.size(); ++i) {
       const std::string p = tpath + "[" + std::to_string(i) + "]";
       require_object(tones[i], p);
-      check_keys(tones[i], p, {"amplitude", "frequency"});
-      r.tones.push_back({number(tones[i], p, field(S.tone, "amplitude")), number(tones[i], p, field(S.tone, "frequency"))});
+      check_keys(tones[i], p, {"amplitude", "frequency", "phase"});
+      r.tones.push_back({number(tones[i], p, spec(field(S.tone, "amplitude"))), number(tones[i], p, spec(field(S.tone, "frequency"))),
+                         number(tones[i], p, spec(field(S.tone, "phase")))});
+      // A declared period is a promise the analysis relies on (whole periods, no window): every
+      // tone must repeat in it.
+      const double cycles = r.tones.back().frequency * r.period;
+      if (r.period > 0.0 && std::abs(cycles - std::round(cycles)) > 1e-6 * std::max(1.0, cycles))
+        throw ConfigError(p + ".frequency", num(r.tones.back().frequency) + " Hz does not repeat in the declared period " +
+                                                num(r.period) + " s (" + num(cycles) +
+                                                " cycles; every tone must be a whole multiple of 1/period)");
     }
   } else if (type == "step") {
     check_keys(j, path, {"type", "initial", "final", "time"});
     r.type = T::kStep;
     const auto& F = ref_fields(type);
-    r.initial = number(j, path, field(F, "initial"));
-    r.final_value = number(j, path, field(F, "final"));
-    r.time = number(j, path, field(F, "time"));
+    r.initial = number(j, path, spec(field(F, "initial")));
+    r.final_value = number(j, path, spec(field(F, "final")));
+    r.time = number(j, path, spec(field(F, "time")));
   } else if (type == "chirp") {
     check_keys(j, path, {"type", "amplitude", "offset", "f0", "f1", "sweep_time"});
     r.type = T::kChirp;
     const auto& F = ref_fields(type);
-    r.amplitude = number(j, path, field(F, "amplitude"));
-    r.offset = number(j, path, field(F, "offset"));
-    r.frequency = number(j, path, field(F, "f0"));
-    r.frequency_end = number(j, path, field(F, "f1"));
-    r.sweep_time = number(j, path, field(F, "sweep_time"));
+    r.amplitude = number(j, path, spec(field(F, "amplitude")));
+    r.offset = number(j, path, spec(field(F, "offset")));
+    r.frequency = number(j, path, spec(field(F, "f0")));
+    r.frequency_end = number(j, path, spec(field(F, "f1")));
+    r.sweep_time = number(j, path, spec(field(F, "sweep_time")));
   } else if (type == "samples") {
     check_keys(j, path, {"type", "dt", "values"});
     r.type = T::kSamples;
@@ -177,13 +196,43 @@ ReferenceConfig parse_reference(const json& j, const std::string& path) {
       throw ConfigError(vpath, "expected an array of 1 to 10000000 positions (um)");
     r.values.reserve(v.size());
     for (std::size_t i = 0; i < v.size(); ++i)
-      r.values.push_back(number_value(v[i], vpath + "[" + std::to_string(i) + "]", -kPos, kPos, "um"));
+      r.values.push_back(number_value(v[i], vpath + "[" + std::to_string(i) + "]", -kPos, kPos, unit));
   } else {
     std::string list;
     for (const auto& rs : S.references) list += (list.empty() ? "" : ", ") + rs.type;
-    throw ConfigError(tp, "unknown reference type " + show(member(j, "type")) + " (allowed: " + list + ")");
+    if (probe) list += ", noise";
+    throw ConfigError(tp, std::string("unknown ") + (probe ? "probe signal" : "reference") + " type " +
+                              show(member(j, "type")) + " (allowed: " + list + ")");
   }
   return r;
+}
+
+// "excitation": {"at": "u" | "y", "signal": {...}}: a loop probe (signal/excitation.hpp).
+ExcitationConfig parse_excitation(const json& j, const std::string& path) {
+  ExcitationConfig e;
+  if (j.is_null() || (j.is_object() && j.empty())) return e;
+  require_object(j, path);
+  check_keys(j, path, {"at", "signal"});
+  const std::string at = string_field(j, path, "at", "");
+  if (at == "u") e.at = ExcitationConfig::At::kU;
+  else if (at == "y") e.at = ExcitationConfig::At::kY;
+  else throw ConfigError(join(path, "at"), "expected \"u\" (plant input, V) or \"y\" (plant output, um), got " +
+                                               show(member(j, "at")));
+  const std::string unit = at == "u" ? "V" : "um";
+  const json& sig = member(j, "signal");
+  const std::string sp = join(path, "signal");
+  require_object(sig, sp);
+  if (sig.empty()) throw ConfigError(sp, "required: the probe's waveform, e.g. {\"type\": \"multisine\", \"period\": 0.2, \"tones\": [...]}");
+  if (string_field(sig, sp, "type", "") == "noise") {
+    check_keys(sig, sp, {"type", "amplitude"});
+    e.noise = true;
+    FieldSpec f = field(experiment_schema().probe_noise, "amplitude");
+    f.unit = unit;
+    e.noise_std = number(sig, sp, f);
+    return e;
+  }
+  e.signal = parse_reference(sig, sp, true, unit);
+  return e;
 }
 
 }  // namespace
@@ -210,7 +259,7 @@ std::vector<double> parse_params(const json& j, ParamSchema schema, std::vector<
 ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
   require_object(j, "");
   check_keys(j, "", {"name", "scenario", "duration", "settle", "dt", "seed", "backend", "reference", "disturbances",
-                     "controller", "metrics", "limits", "realtime"});
+                     "controller", "metrics", "limits", "realtime", "excitation"});
   ExperimentConfig c;
   c.name = string_field(j, "", "name", "experiment");
   if (c.name.size() > 200) throw ConfigError("name", "longer than 200 characters");
@@ -290,6 +339,17 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
   }
 
   c.reference = parse_reference(member(j, "reference"), "reference");
+  c.excitation = parse_excitation(member(j, "excitation"), "excitation");
+  // A declared period must be a whole number of samples, or the periods do not line up.
+  auto check_period = [&](const ReferenceConfig& r, const std::string& path) {
+    if (r.type != ReferenceConfig::Type::kMultisine || r.period <= 0.0) return;
+    const double n = r.period / c.dt;
+    if (std::abs(n - std::round(n)) > 1e-6 * n || std::round(n) < 2.0)
+      throw ConfigError(path + ".period", num(r.period) + " s is not a whole number (>= 2) of samples of dt = " +
+                                              num(c.dt) + " s (" + num(n) + ")");
+  };
+  check_period(c.reference, "reference");
+  if (c.excitation.enabled() && !c.excitation.noise) check_period(c.excitation.signal, "excitation.signal");
 
   // disturbances
   const json& d = member(j, "disturbances");
@@ -360,7 +420,8 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
 
   // Bound the memory a run may ask for: samples x channels x 8 bytes.
   const double samples = std::round(c.settle / c.dt) + std::round(c.duration / c.dt);
-  const double values = samples * static_cast<double>(Experiment::kFixedChannels + info->signals.size());
+  const double values = samples * static_cast<double>(Experiment::kFixedChannels + info->signals.size() +
+                                                      (c.excitation.enabled() ? 1 : 0));
   if (values > limits.max_values)
     throw ConfigError("duration", "(settle + duration)/dt = " + num(samples) + " samples x " +
                                       num(values / samples) + " channels exceeds the limit of " +
@@ -394,8 +455,14 @@ json reference_json(const ReferenceConfig& r) {
     case T::kTriangle: return {{"type", "triangle"}, {"amplitude", r.amplitude}, {"frequency", r.frequency}, {"offset", r.offset}};
     case T::kMultisine: {
       json tones = json::array();
-      for (const auto& t : r.tones) tones.push_back({{"amplitude", t.amplitude}, {"frequency", t.frequency}});
-      return {{"type", "multisine"}, {"offset", r.offset}, {"tones", tones}};
+      for (const auto& t : r.tones) {
+        json o = {{"amplitude", t.amplitude}, {"frequency", t.frequency}};
+        if (t.phase != 0.0) o["phase"] = t.phase;
+        tones.push_back(std::move(o));
+      }
+      json o = {{"type", "multisine"}, {"offset", r.offset}, {"tones", tones}};
+      if (r.period > 0.0) o["period"] = r.period;
+      return o;
     }
     case T::kStep: return {{"type", "step"}, {"initial", r.initial}, {"final", r.final_value}, {"time", r.time}};
     case T::kChirp:
@@ -444,16 +511,29 @@ json to_json(const ExperimentConfig& c) {
           {"metrics", metrics},
           {"limits", {{"max_abs_u_cmd", c.limits.max_abs_u_cmd}, {"max_abs_x", c.limits.max_abs_x}}}};
   if (c.backend.type == "stage") out["realtime"] = {{"max_consecutive_overruns", c.realtime.max_consecutive_overruns}};
+  if (c.excitation.enabled())
+    out["excitation"] = {{"at", to_string(c.excitation.at)},
+                         {"signal", c.excitation.noise ? json{{"type", "noise"}, {"amplitude", c.excitation.noise_std}}
+                                                       : reference_json(c.excitation.signal)}};
   return out;
 }
 
 json to_json(const Metrics& m) {
-  if (m.samples == 0)  // no sample in the window (e.g. diverged before it): no figures, not zeros
-    return {{"e_rl", nullptr}, {"e_rms", nullptr}, {"e_max", nullptr}, {"u_rms", nullptr},
-            {"du_max", nullptr}, {"stroke", nullptr}, {"samples", 0}};
-  return {{"e_rl", finite_or_null(m.e_rl)}, {"e_rms", finite_or_null(m.e_rms)}, {"e_max", finite_or_null(m.e_max)},
-          {"u_rms", finite_or_null(m.u_rms)}, {"du_max", finite_or_null(m.du_max)}, {"stroke", finite_or_null(m.stroke)},
-          {"samples", m.samples}};
+  // The run-wide figures (after the settle) exist even when the window has no sample.
+  json o = {{"e_max_run", finite_or_null(m.e_max_run)}, {"e_rms_transient", finite_or_null(m.e_rms_transient)}};
+  if (m.samples == 0) {  // no sample in the window (e.g. diverged before it): no figures, not zeros
+    for (const char* k : {"e_rl", "e_rms", "e_max", "u_rms", "du_max", "stroke", "e_rms_true", "e_max_true", "e_rl_true",
+                          "settling_time"})
+      o[k] = nullptr;
+    o["samples"] = 0;
+    return o;
+  }
+  o.update({{"e_rl", finite_or_null(m.e_rl)}, {"e_rms", finite_or_null(m.e_rms)}, {"e_max", finite_or_null(m.e_max)},
+            {"u_rms", finite_or_null(m.u_rms)}, {"du_max", finite_or_null(m.du_max)}, {"stroke", finite_or_null(m.stroke)},
+            {"e_rms_true", finite_or_null(m.e_rms_true)}, {"e_max_true", finite_or_null(m.e_max_true)},
+            {"e_rl_true", finite_or_null(m.e_rl_true)}, {"settling_time", finite_or_null(m.settling_time)},
+            {"samples", m.samples}});
+  return o;
 }
 
 json to_json(std::span<const SignalSpec> signals) {

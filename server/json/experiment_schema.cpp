@@ -40,7 +40,10 @@ ExperimentSchema build() {
       {"sine", "Sine", "xd = offset − amplitude·cos(2π f t): starts at rest at its lowest point.", {amp, freq, off}},
       {"triangle", "Triangle", "Constant-speed sweeps between offset ± amplitude.", {amp, freq, off}},
       {"multisine", "Multisine", "Sum of tones about an offset (the paper's hybrid 2 + 5 Hz).",
-       {{"offset", "Offset", "um", 5.5, -kPos, kPos, "Centre of the motion (5.5 um in the hybrid test)."}}},
+       {{"offset", "Offset", "um", 5.5, -kPos, kPos, "Centre of the motion (5.5 um in the hybrid test)."},
+        {"period", "Period", "s", r.period, 0.0, 1e4,
+         "Declares the signal periodic (0: not declared): every tone a whole multiple of 1/period, the period a whole "
+         "number of samples. Its frequency response is then taken over whole periods without a window."}}},
       {"step", "Step", "From initial to final at the given time.",
        {{"initial", "Initial", "um", r.initial, -kPos, kPos, ""},
         {"final", "Final", "um", r.final_value, -kPos, kPos, ""},
@@ -53,7 +56,11 @@ ExperimentSchema build() {
       {"samples", "Samples", "Positions (um) every dt seconds, held between samples.",
        {{"dt", "Sample spacing", "s", r.sample_dt, 1e-6, 1e3, ""}}},
   };
-  s.tone = {{"amplitude", "Amplitude", "um", 0.0, 0.0, kPos, ""}, {"frequency", "Frequency", "Hz", 1.0, 1e-4, 1e4, ""}};
+  s.tone = {{"amplitude", "Amplitude", "um", 0.0, 0.0, kPos, ""},
+            {"frequency", "Frequency", "Hz", 1.0, 1e-4, 1e4, ""},
+            {"phase", "Phase", "rad", 0.0, -1e3, 1e3, "amplitude cos(2π f t + phase) (0: the tone starts at its lowest point)"}};
+  s.probe_noise = {{"amplitude", "Noise σ", "um", 0.0, 0.0, 1e3, "White Gaussian noise of this standard deviation per sample"}};
+  s.probe_points = {"u", "y"};
   s.disturbance = {{"time", "Step at", "s", d.time, -1e5, 1e5, ""},
                    {"amplitude", "Amplitude", "um", d.amplitude, -1e3, 1e3, "Equivalent static displacement at the input."}};
   s.metrics = {{"from", "Metrics from", "s", MetricsWindow{}.from, -1e5, 1e5,
@@ -142,12 +149,17 @@ nlohmann::json schema_json() {
   // Rows: [metric, unit, scenario, window id, window label] (paper_suite's suite_windows()); the
   // hybrid e_max has two: the whole run and after the step (the paper's reading).
   nlohmann::json rows = nlohmann::json::array();
-  for (const char* metric : {"e_rl", "e_rms"})
-    for (auto id : suite_sine_ids()) {
-      const auto w = suite_windows(id).front();
-      rows.push_back({metric, std::string(metric) == "e_rl" ? "%" : "um", std::string(id), w.id, w.label});
-    }
-  for (const auto& w : suite_windows(kHybridId)) rows.push_back({"e_max", "um", std::string(kHybridId), w.id, w.label});
+  // The true error (x_true - xd) beside each measured e_rms and e_max row.
+  for (auto id : suite_sine_ids()) rows.push_back({"e_rl", "%", std::string(id), suite_windows(id).front().id, suite_windows(id).front().label});
+  for (auto id : suite_sine_ids()) {
+    const auto w = suite_windows(id).front();
+    rows.push_back({"e_rms", "um", std::string(id), w.id, w.label});
+    rows.push_back({"e_rms_true", "um", std::string(id), w.id, w.label});
+  }
+  for (const auto& w : suite_windows(kHybridId)) {
+    rows.push_back({"e_max", "um", std::string(kHybridId), w.id, w.label});
+    rows.push_back({"e_max_true", "um", std::string(kHybridId), w.id, w.label});
+  }
   for (const auto& sc : paper_scenarios())
     for (const auto& c : controller_registry())
       if (auto p = paper_table2(c.type, sc.id)) {
@@ -171,6 +183,7 @@ nlohmann::json schema_json() {
       {"limits", fields_json(s.limits)},
       {"backend", fields_json(s.backend)},
       {"resonance", fields_json(s.resonance)},
+      {"excitation", {{"at", s.probe_points}, {"noise", fields_json(s.probe_noise)}, {"max_tones", s.max_probe_tones}}},
       {"default_controller", s.default_controller},
       {"suggested", suggested},
       {"default_experiment", to_json(parse_experiment(nlohmann::json::object()))},
@@ -185,6 +198,12 @@ nlohmann::json schema_json() {
         {{"name", "u_rms"}, {"label", "u_rms"}, {"unit", "V"}, {"help", "RMS input"}},
         {{"name", "du_max"}, {"label", "Δu_max"}, {"unit", "V"}, {"help", "largest input jump between samples"}},
         {{"name", "stroke"}, {"label", "stroke"}, {"unit", "µm"}, {"help", "max x - min x"}},
+        {{"name", "e_rms_true"}, {"label", "e_rms true"}, {"unit", "µm"}, {"help", "RMS of x_true - xd over the same window (no sensor noise or ADC step in it; simulation only)"}},
+        {{"name", "e_max_true"}, {"label", "e_max true"}, {"unit", "µm"}, {"help", "largest |x_true - xd| over the same window"}},
+        {{"name", "e_rl_true"}, {"label", "e_RL true"}, {"unit", "%"}, {"help", "100 e_max_true / A"}},
+        {{"name", "e_max_run"}, {"label", "e_max whole run"}, {"unit", "µm"}, {"help", "largest |e| over the whole run after the settle"}},
+        {{"name", "e_rms_transient"}, {"label", "e_rms 0-0.2 s"}, {"unit", "µm"}, {"help", "RMS of e over the first 0.2 s after the settle (the start-up)"}},
+        {{"name", "settling_time"}, {"label", "settled after"}, {"unit", "s"}, {"help", "time after which |e| stays within 2 x the window's e_max for the rest of the run"}},
         {{"name", "samples"}, {"label", "samples"}, {"unit", ""}, {"help", "samples in the metrics window"}}}},
       {"paper_table2", table2},
       {"table2_rows", rows},
@@ -238,6 +257,24 @@ nlohmann::json experiment_openapi_schema() {
                          {"properties",
                           {{"type", {{"type", "string"}, {"enum", types}, {"default", s.default_controller}}},
                            {"params", {{"type", "object"}, {"description", "parameters, see GET /api/controllers"}}}}}};
+  {
+    // The loop probe: a reference waveform (offset 0 by default; V at u, um at y) or white noise.
+    auto noise = object_schema(s.probe_noise);
+    noise["properties"]["type"] = {{"type", "string"}, {"enum", {"noise"}}};
+    nlohmann::json signals = one_of;
+    for (auto& o : signals)
+      if (o["properties"].contains("tones")) o["properties"]["tones"]["maxItems"] = s.max_probe_tones;
+    signals.push_back(noise);
+    props["excitation"] = {
+        {"type", "object"},
+        {"additionalProperties", false},
+        {"description",
+         "A loop probe (none by default), recorded as channel exc: at u (plant input, V, added to the command) or y "
+         "(plant output, um, added to the measurement the controller sees). GET /api/runs/{id}/loop analyses it."},
+        {"properties",
+         {{"at", {{"type", "string"}, {"enum", s.probe_points}}}, {"signal", {{"oneOf", signals}}}}},
+        {"required", {"at", "signal"}}};
+  }
   props["metrics"] = object_schema(s.metrics);
   props["limits"] = object_schema(s.limits);
   return {{"type", "object"},

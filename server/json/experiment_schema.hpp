@@ -30,8 +30,11 @@ struct ReferenceSpec {
 struct ExperimentSchema {
   std::vector<FieldSpec> general;          ///< duration, settle, dt, seed
   std::vector<ReferenceSpec> references;   ///< the first is the default type
-  std::vector<FieldSpec> tone;             ///< multisine tone: amplitude, frequency
+  std::vector<FieldSpec> tone;             ///< multisine tone: amplitude, frequency, phase
   std::size_t max_tones = 64;
+  std::size_t max_probe_tones = 4096;      ///< a probe's multisine may cover every bin of its period
+  std::vector<FieldSpec> probe_noise;      ///< excitation signal type "noise": amplitude (std)
+  std::vector<std::string> probe_points;   ///< excitation.at: "u", "y"
   std::vector<FieldSpec> disturbance;      ///< step disturbance: time, amplitude
   std::size_t max_disturbances = 32;
   std::vector<FieldSpec> metrics;          ///< window from, to (also bounded by settle/duration)

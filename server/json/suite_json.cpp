@@ -1,10 +1,15 @@
 #include "json/suite_json.hpp"
 
+#include <cmath>
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 
 #include "control/controller.hpp"
+#include "experiment/loop_probe.hpp"
+#include "json/diagnostics_json.hpp"
 #include "json/experiment_json.hpp"
+#include "json/loop_json.hpp"
 
 namespace pealab::json {
 
@@ -12,6 +17,8 @@ nlohmann::json to_json(const SuiteRow& r) {
   nlohmann::json finals = nlohmann::json::object();
   for (const auto& [k, v] : r.finals) finals[k] = finite_or_null(v);
   nlohmann::json o = {{"controller", r.controller},
+                      {"feedforward", r.feedforward},
+                      {"label", column_label(r.controller, r.feedforward)},
                       {"scenario", r.scenario},
                       {"gains", to_string(r.gains)},
                       {"variant", r.variant},
@@ -19,10 +26,13 @@ nlohmann::json to_json(const SuiteRow& r) {
                       {"window", {{"id", r.window.id}, {"label", r.window.label}, {"from", r.window.from}, {"to", r.window.to}}},
                       {"status", to_string(r.status)},
                       {"metrics", to_json(r.metrics)},
+                      {"diagnostics", to_json(r.diagnostics)},
+                      {"saturated", r.saturated()},
                       {"finals", finals}};
+  if (r.scenario == kLoopProbeId) o["margins"] = to_json(r.margins);
   // The paper's number beside our row where it is the same reading: the hybrid e_max is the
   // transient error after the disturbance (Section 6.2.3), so not beside the whole run.
-  if (r.variant == kNominal && r.window.id != kWholeWindow)
+  if (r.variant == kNominal && r.window.id != kWholeWindow && !r.feedforward)
     if (auto p = paper_table2(r.controller, r.scenario)) {
       nlohmann::json pj = nlohmann::json::object();
       if (std::isfinite(p->e_rl)) pj["e_rl"] = p->e_rl;
@@ -34,7 +44,7 @@ nlohmann::json to_json(const SuiteRow& r) {
 }
 
 nlohmann::json to_json(const Claim& c) {
-  return {{"id", c.id},         {"text", c.text},         {"gains", to_string(c.gains)},
+  return {{"id", c.id},         {"text", c.text},         {"gains", to_string(c.gains)}, {"variant", c.variant},
           {"holds", c.holds},   {"evidence", c.evidence}, {"origin", to_string(c.origin)}};
 }
 
@@ -68,6 +78,26 @@ nlohmann::json tuned_preset_json(std::string_view type, const TuneResult& r, int
             {"tuned", searched}}}};
 }
 
+std::string objective_text(const TuningTarget& target) {
+  std::string ids = "sine_0.1hz..sine_10hz";
+  if (!target.scenarios.empty()) {
+    ids.clear();
+    for (const auto& id : target.scenarios) ids += (ids.empty() ? "" : ", ") + id;
+  }
+  std::string s = "mean over " + ids + " of log10(e_rms/um) + 2*saturated share + max(0, log10(du_max/0.1 V)); diverged = 4";
+  if (target.step_emax_weight > 0.0) {
+    char w[32];
+    std::snprintf(w, sizeof w, "%g", target.step_emax_weight);
+    s += std::string("; with weight ") + w + " beside them: log10(e_max/um) + 2*saturated share of hybrid_2+5hz after the step";
+  }
+  if (std::isfinite(target.max_ms_db)) {
+    char m[32];
+    std::snprintf(m, sizeof m, "%g", target.max_ms_db);
+    s += std::string("; infeasible (4 + min(1, excess/10 dB)) when the measured Ms exceeds ") + m + " dB";
+  }
+  return s;
+}
+
 nlohmann::json tuned_preset_json(std::string_view type, const TuneResult& best, const ConvergenceReport& rep,
                                  const TuningTarget& target) {
   const std::uint64_t seed = rep.seeds.empty() ? 0 : rep.seeds[rep.best].seed;
@@ -75,12 +105,15 @@ nlohmann::json tuned_preset_json(std::string_view type, const TuneResult& best, 
   auto& t = doc["tuning"];
   t["stage"] = target.stage;
   t["scenarios"] = target.scenarios;  // empty: the four sines
-  if (!target.scenarios.empty()) {
-    std::string ids;
-    for (const auto& id : target.scenarios) ids += (ids.empty() ? "" : ", ") + id;
-    t["objective"] = "mean over " + ids +
-                     " of log10(e_rms/um) + 2*saturated share + max(0, log10(du_max/0.1 V)); diverged = 4";
-  }
+  t["objective"] = objective_text(target);
+  t["max_ms_db"] = finite_or_null(target.max_ms_db);
+  t["step_emax_weight"] = target.step_emax_weight;
+  nlohmann::json fixed = nlohmann::json::object();
+  for (const auto& [k, v] : target.fixed) fixed[k] = v;
+  t["fixed"] = fixed;
+  nlohmann::json searched = nlohmann::json::array();
+  for (const auto& d : searched_dims(type, target)) searched.push_back(d.name);
+  t["tuned"] = searched;
   doc["convergence"] = to_json(rep);
   return doc;
 }

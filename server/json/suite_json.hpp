@@ -24,10 +24,14 @@ nlohmann::json to_json(const SuiteReport& report);
 ///  "budget", "seed", "evaluations", "cost", "paper_cost", "tuned": [searched names]}}
 nlohmann::json tuned_preset_json(std::string_view type, const TuneResult& r, int budget, std::uint64_t seed);
 /// The same for a multi-seed tuning (`pealab tune --seeds`): params and "tuning" are the best
-/// seed's, "tuning" also names the target ("stage", "scenarios"), and "convergence" holds the
-/// report of every seed (to_json(ConvergenceReport)).
+/// seed's, "tuning" also names the target ("stage", "scenarios", "fixed", "max_ms_db",
+/// "step_emax_weight", the objective in words), and "convergence" holds the report of every seed
+/// (to_json(ConvergenceReport)).
 nlohmann::json tuned_preset_json(std::string_view type, const TuneResult& best, const ConvergenceReport& report,
                                  const TuningTarget& target);
+
+/// The tuning objective in words (preset documents' "tuning": {"objective"}).
+std::string objective_text(const TuningTarget& target);
 
 /// {"rule", "budget_per_dim", "dims", "budget", "stage", "late_share", "best_seed", "spread",
 ///  "worst_late_improvement", "seeds": [{"seed", "cost", "paper_cost", "evaluations",

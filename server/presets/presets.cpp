@@ -1,6 +1,7 @@
 #include "presets/presets.hpp"
 
 #include <map>
+#include <tuple>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -21,7 +22,12 @@ extern const std::size_t kTunedCount;
 }  // namespace generated
 
 namespace {
-using Key = std::pair<std::string, std::string>;  // (type, stage)
+using Key = std::tuple<std::string, std::string, bool>;  // (type, stage, feedforward)
+
+bool doc_feedforward(const nlohmann::json& doc) {
+  const auto& p = doc.value("params", nlohmann::json::object());
+  return p.contains("feedforward") && p["feedforward"].is_number() && p["feedforward"].get<double>() > 0.0;
+}
 
 const std::map<Key, nlohmann::json, std::less<>>& documents() {
   static const auto docs = [] {
@@ -33,8 +39,9 @@ const std::map<Key, nlohmann::json, std::less<>>& documents() {
         throw std::logic_error(where + ": no \"type\"");
       std::string stage = "nominal";
       if (doc.contains("tuning") && doc["tuning"].contains("stage")) stage = doc["tuning"]["stage"].get<std::string>();
-      if (!m.emplace(Key{doc["type"].get<std::string>(), stage}, std::move(doc)).second)
-        throw std::logic_error(where + ": a second preset for the same type and stage");
+      const bool ff = doc_feedforward(doc);
+      if (!m.emplace(Key{doc["type"].get<std::string>(), stage, ff}, std::move(doc)).second)
+        throw std::logic_error(where + ": a second preset for the same type, stage and feedforward");
     }
     return m;
   }();
@@ -42,24 +49,24 @@ const std::map<Key, nlohmann::json, std::less<>>& documents() {
 }
 }  // namespace
 
-const nlohmann::json* tuned_document(std::string_view type, std::string_view stage) {
+const nlohmann::json* tuned_document(std::string_view type, std::string_view stage, bool feedforward) {
   const auto& d = documents();
-  auto it = d.find(Key{std::string(type), std::string(stage)});
+  auto it = d.find(Key{std::string(type), std::string(stage), feedforward});
   return it == d.end() ? nullptr : &it->second;
 }
 
-std::optional<nlohmann::json> tuned(std::string_view type, std::string_view stage) {
-  const auto* doc = tuned_document(type, stage);
+std::optional<nlohmann::json> tuned(std::string_view type, std::string_view stage, bool feedforward) {
+  const auto* doc = tuned_document(type, stage, feedforward);
   if (!doc || !doc->contains("params")) return std::nullopt;
   return doc->at("params");
 }
 
-std::optional<std::vector<double>> tuned_params(std::string_view type, std::string_view stage) {
+std::optional<std::vector<double>> tuned_params(std::string_view type, std::string_view stage, bool feedforward) {
   const ControllerInfo* info = find_controller(type);
-  const auto p = tuned(type, stage);
+  const auto p = tuned(type, stage, feedforward);
   if (!info || !p) return std::nullopt;
   return json::parse_params(*p, info->schema, default_params(*info),
-                            "presets." + std::string(stage) + "." + std::string(type));
+                            "presets." + std::string(stage) + "." + std::string(type) + (feedforward ? "_ff" : ""));
 }
 
 bool has_gain_set(Gains g) {
@@ -109,12 +116,13 @@ nlohmann::json presets_json(std::string_view type) {
     }
   for (const auto& g : gain_sets())
     if (!g.stage.empty())
-      if (auto t = tuned(type, g.stage)) o[std::string(g.id)] = *t;
+      for (bool ff : {false, true})
+        if (auto t = tuned(type, g.stage, ff)) o[std::string(g.id) + (ff ? "_ff" : "")] = *t;
   return o;
 }
 
 TunedParamsLookup tuned_lookup() {
-  return [](std::string_view type, std::string_view stage) { return tuned_params(type, stage); };
+  return [](std::string_view type, std::string_view stage, bool ff) { return tuned_params(type, stage, ff); };
 }
 
 nlohmann::json tuning_json(std::span<const Gains> gains) {
@@ -124,13 +132,15 @@ nlohmann::json tuning_json(std::span<const Gains> gains) {
     if (set.stage.empty()) continue;
     nlohmann::json per = nlohmann::json::object();
     for (const auto& [key, doc] : documents()) {
-      if (key.second != set.stage) continue;
+      const auto& [type, stage, ff] = key;
+      if (stage != set.stage) continue;
       const auto& t = doc.value("tuning", nlohmann::json::object());
-      nlohmann::json o = {{"stage", key.second}};
-      for (const char* k : {"budget", "seed", "cost", "paper_cost", "tuned"})
+      nlohmann::json o = {{"stage", stage}, {"feedforward", ff}};
+      for (const char* k : {"budget", "seed", "cost", "paper_cost", "tuned", "fixed", "max_ms_db", "step_emax_weight", "objective"})
         if (t.contains(k)) o[k] = t[k];
-      if (doc.contains("convergence")) o["convergence"] = doc["convergence"];
-      per[key.first] = std::move(o);
+      for (const char* k : {"margins", "objectives", "convergence"})
+        if (doc.contains(k)) o[k] = doc[k];
+      per[type + (ff ? "_ff" : "")] = std::move(o);
     }
     out[std::string(set.id)] = std::move(per);
   }

@@ -5,6 +5,8 @@
 
 #include "control/controller.hpp"
 #include "experiment/tuning.hpp"
+#include "experiment/loop_probe.hpp"
+#include "json/loop_json.hpp"
 #include "suite/suite_runner.hpp"
 
 namespace pealab::studies {
@@ -46,7 +48,12 @@ json job_json(const db::TuneJobRow& r, bool with_history) {
             {"created_at", r.created_at},
             {"started_at", r.started_at ? json(*r.started_at) : json(nullptr)},
             {"finished_at", r.finished_at ? json(*r.finished_at) : json(nullptr)},
+            {"margins", r.margins_json ? json::parse(*r.margins_json, nullptr, false) : json(nullptr)},
             {"url", "/api/tune/" + std::to_string(r.id)}};
+  const json o = json::parse(r.options_json, nullptr, false);  // {"max_ms_db", "objective", "fixed"}
+  j["max_ms_db"] = o.is_object() ? o.value("max_ms_db", json(nullptr)) : json(nullptr);
+  j["objective"] = o.is_object() ? o.value("objective", json::object()) : json::object();
+  j["fixed"] = o.is_object() ? o.value("fixed", json::object()) : json::object();
   if (with_history) j["history"] = json::parse(r.history_json, nullptr, false);
   return j;
 }
@@ -101,6 +108,12 @@ std::int64_t TuneManager::submit(const TuneRequest& request) {
   n.scenarios_json = json(request.scenarios).dump();
   n.stage = request.stage;
   n.preset = request.preset;
+  json fixed = json::object();
+  for (const auto& [k, v] : request.fixed) fixed[k] = v;
+  n.options_json = json{{"max_ms_db", std::isfinite(request.max_ms_db) ? json(request.max_ms_db) : json(nullptr)},
+                        {"objective", {{"step_emax_weight", request.step_emax_weight}}},
+                        {"fixed", fixed}}
+                       .dump();
   auto a = std::make_shared<Active>();
   a->request = request;
   a->id = jobs_->create_job(n);
@@ -176,7 +189,7 @@ void TuneManager::run_job(const std::shared_ptr<Active>& a) {
       if (runs_.stopping()) a->interrupt = true;
       return !a->cancel.load() && !a->interrupt.load();
     };
-    const TuneResult r = suite::tune_controller(q.controller, q.budget, q.seed, 1, TuningTarget{q.scenarios, q.stage}, observe);
+    const TuneResult r = suite::tune_controller(q.controller, q.budget, q.seed, 1, q.target(), observe);
     {
       std::lock_guard lock(a->mutex);
       a->evaluations = r.evaluations;
@@ -187,6 +200,9 @@ void TuneManager::run_job(const std::shared_ptr<Active>& a) {
     final_progress.paper_cost = r.paper_cost;
     const json params = params_json(q.controller, r.params);
     final_progress.params_json = params.dump();
+    // The result's loop, measured on its stage (what the Ms limit held it to).
+    if (const auto loop = probe_loop(q.controller, r.params, q.stage))
+      final_progress.margins_json = pealab::json::to_json(loop->loop.margins).dump();
     status = !r.cancelled ? "completed" : a->interrupt.load() ? "interrupted" : "cancelled";
     if (status == "interrupted") {
       error = "the server stopped; the best so far is kept here but not saved as a preset";

@@ -17,7 +17,10 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include "experiment/tuning.hpp"
 
 #include "db/run_store.hpp"
 #include "db/tune_store.hpp"
@@ -34,6 +37,11 @@ struct TuneRequest {
   std::vector<std::string> scenarios;  ///< paper scenario ids, never empty
   std::string stage = "nominal";       ///< stage variant id
   std::string preset;                  ///< gain preset name the result is saved as
+  double max_ms_db = kDefaultMaxMsDb;  ///< dB; +inf: no limit (tuning.hpp)
+  double step_emax_weight = 0.0;       ///< the objective's weight of the step's e_max
+  std::vector<std::pair<std::string, double>> fixed;  ///< parameters held out of the search
+  /// The search target these describe.
+  TuningTarget target() const { return {scenarios, stage, fixed, max_ms_db, step_emax_weight}; }
 };
 
 /// More jobs than `max_jobs` queued or running (the API answers 409).

@@ -1,10 +1,12 @@
 #include "suite/suite_runner.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 #include <stdexcept>
 #include <string>
 
+#include "experiment/loop_probe.hpp"
 #include "suite/parallel.hpp"
 
 namespace pealab::suite {
@@ -33,8 +35,8 @@ std::vector<SuiteJobResult> run_suite_jobs(const std::vector<SuiteJob>& jobs, un
 
 TuneResult tune_controller(std::string_view type, int budget, std::uint64_t seed, unsigned threads,
                            const TuningTarget& target, const TuneObserver& observe) {
-  if (const ControllerInfo* info = find_controller(type))  // a bad target throws before any run
-    tuning_runs(type, default_params(*info), target);
+  if (find_controller(type))  // a bad target throws before any run
+    tuning_runs(type, base_params(type, target), target);
   const std::string t(type);
   BatchCost cost = [&](const std::vector<std::vector<double>>& candidates) {
     std::vector<ExperimentConfig> runs;
@@ -44,22 +46,20 @@ TuneResult tune_controller(std::string_view type, int budget, std::uint64_t seed
         runs.push_back(std::move(cfg));
         owner.push_back(c);
       }
-    std::vector<double> run_costs(runs.size());
+    std::vector<RunScore> scores(runs.size());
     run_longest_first(runs, threads, [&](std::size_t i) {
       Experiment exp(runs[i]);
       exp.run();
-      run_costs[i] = run_cost(exp);
+      scores[i] = score_run(exp);
     });
-    // Sum in run order: the same floating-point result whatever the thread count.
-    std::vector<double> sums(candidates.size(), 0.0), counts(candidates.size(), 0.0);
-    for (std::size_t i = 0; i < runs.size(); ++i) {
-      sums[owner[i]] += run_costs[i];
-      counts[owner[i]] += 1.0;
-    }
-    for (std::size_t c = 0; c < sums.size(); ++c) sums[c] /= counts[c];
-    return sums;
+    // Combined in run order: the same floating-point result whatever the thread count.
+    std::vector<std::vector<RunScore>> per(candidates.size());
+    for (std::size_t i = 0; i < runs.size(); ++i) per[owner[i]].push_back(scores[i]);
+    std::vector<double> costs(candidates.size());
+    for (std::size_t c = 0; c < costs.size(); ++c) costs[c] = candidate_cost(per[c], target);
+    return costs;
   };
-  return tune(type, budget, seed, cost, observe);
+  return tune(type, budget, seed, cost, observe, target);
 }
 
 MultiSeedTune tune_seeds(std::string_view type, int budget, std::span<const std::uint64_t> seeds, unsigned threads,
@@ -73,12 +73,43 @@ MultiSeedTune tune_seeds(std::string_view type, int budget, std::span<const std:
     if (m.results.back().cancelled) break;  // the observer stopped the search: no further seeds
   }
   m.report.budget_per_dim = budget_per_dim;
-  m.report.dims = static_cast<int>(tuning_space(type).size());
+  m.report.dims = static_cast<int>(searched_dims(type, target).size());
   m.report.budget = budget;
   m.report.stage = target.stage;
   for (std::size_t i = 0; i < m.results.size(); ++i) m.report.seeds.push_back(seed_convergence(seeds[i], m.results[i]));
   m.report.best = best_result(m.results);
   return m;
+}
+
+PresetEvaluation evaluate_preset(std::string_view type, std::span<const double> params, const TuningTarget& target,
+                                 unsigned threads) {
+  TuningTarget both = target;
+  both.step_emax_weight = 1.0;
+  if (!std::isfinite(both.max_ms_db)) both.max_ms_db = 1e9;  // measure the loop even without a limit
+  const auto runs = tuning_runs(type, params, both);
+  std::vector<RunScore> scores(runs.size());
+  std::vector<std::optional<ProbeAnalysis>> loops(runs.size());
+  run_longest_first(runs, threads, [&](std::size_t i) {
+    Experiment exp(runs[i]);
+    exp.run();
+    scores[i] = score_run(exp);
+    if (runs[i].scenario == kLoopProbeId && exp.status() == RunStatus::kCompleted) loops[i] = exp.loop_response();
+  });
+  PresetEvaluation e;
+  for (const auto& l : loops)
+    if (l) e.loop = l;
+  std::vector<RunScore> sines;
+  for (const auto& sc : scores)
+    if (sc.role != RunScore::Role::kStep && (sc.role != RunScore::Role::kProbe || std::isfinite(target.max_ms_db)))
+      sines.push_back(sc);
+  e.cost_sines = candidate_cost(sines, target);
+  TuningTarget with_step = target;
+  with_step.step_emax_weight = 1.0;
+  std::vector<RunScore> all;
+  for (const auto& sc : scores)
+    if (sc.role != RunScore::Role::kProbe || std::isfinite(target.max_ms_db)) all.push_back(sc);
+  e.cost_with_step = candidate_cost(all, with_step);
+  return e;
 }
 
 }  // namespace pealab::suite

@@ -2,6 +2,7 @@
 // Runs the paper suite and the tuner on several threads (core stays single-threaded and pure).
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <span>
 #include <string_view>
 #include <vector>
@@ -34,5 +35,16 @@ struct MultiSeedTune {
 MultiSeedTune tune_seeds(std::string_view type, int budget, std::span<const std::uint64_t> seeds, unsigned threads = 0,
                          const TuningTarget& target = {}, int budget_per_dim = 0, const TuneObserver& observe = {},
                          const std::function<void(std::size_t, const TuneResult&)>& on_seed = {});
+
+/// What a tuned preset's gains do on their tuning target: the probe's measured loop margins and
+/// the objective with the sines alone and with the step weighted 1 (the two objectives the
+/// campaign reports), from one set of runs on `threads` workers.
+struct PresetEvaluation {
+  std::optional<ProbeAnalysis> loop;  ///< nullopt when the probe run did not complete
+  double cost_sines = 0.0;            ///< target's scenarios, Ms limit as the target's
+  double cost_with_step = 0.0;        ///< the same with step_emax_weight 1
+};
+PresetEvaluation evaluate_preset(std::string_view type, std::span<const double> params, const TuningTarget& target,
+                                 unsigned threads = 0);
 
 }  // namespace pealab::suite

@@ -43,3 +43,5 @@ pealab_e2e_test(e2e_stages stages.test.mjs 120)
 pealab_e2e_test(e2e_workflow workflow.test.mjs 240)
 # Issue 11: the Study and Tune views and the Bode overlay of Compare.
 pealab_e2e_test(e2e_analysis analysis.test.mjs 180)
+# The loop measured by a probe: run view (margins, Bode, Nyquist with the Ms circle) and Compare.
+pealab_e2e_test(e2e_loop loop.test.mjs 150)

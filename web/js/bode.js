@@ -23,7 +23,9 @@ export function bodeButton(container, runId, detail) {
     plots.forEach((p) => p.destroy());
     plots = [];
     clear(box);
-    const good = (arr) => arr.map((v, i) => (r.coherence[i] >= 0.9 ? v : null));
+    // Known: the bin is valid (excited, averaged) and coherent; the rest is drawn faded.
+    const known = (i) => (r.valid ? r.valid[i] : true) && r.coherence[i] >= 0.9;
+    const good = (arr) => arr.map((v, i) => (known(i) ? v : null));
     const width = Math.max(260, box.clientWidth || 320);
     const mk = (label, ys, yLabel) => {
       const el = h('div');
@@ -31,7 +33,7 @@ export function bodeButton(container, runId, detail) {
       plots.push(new uPlot({ width, height: 180, scales: { x: { time: false, distr: 3 } },
         axes: [{ label: 'f (Hz)' }, { label: yLabel, size: 56 }],
         series: [{ label: 'f' }, { label, stroke: '#0072B2', points: { show: false } }, { label: 'low coherence', stroke: '#bbb', points: { show: false } }] },
-      [r.f, good(ys), ys.map((v, i) => (r.coherence[i] < 0.9 ? v : null))], el));
+      [r.f, good(ys), ys.map((v, i) => (!known(i) ? v : null))], el));
     };
     mk('|H|', r.mag_db, 'dB');
     mk('∠H', r.phase_deg, 'deg');
@@ -56,7 +58,7 @@ export async function bodeOverlay(box, runs, { label, color }) {
     PAIRS.map(([i, o, l]) => h('option', { value: `${i}:${o}` }, l)));
   const plotsEl = h('div', { id: 'compare-bode-plots' });
   const missingEl = h('ul', { id: 'compare-bode-missing', class: 'small' });
-  box.append(h('h2', 'Frequency response ', h('span.muted.small', 'Welch H1 estimate per run; bins with coherence < 0.9 left out'),
+  box.append(h('h2', 'Frequency response ', h('span.muted.small', 'H1 estimate per run; bins not valid (no excitation, < 4 averages) or with coherence < 0.9 left out'),
     h('span', { style: { flex: 1 } }), sel), plotsEl, missingEl);
   const charts = [];
   async function draw() {
@@ -72,10 +74,11 @@ export async function bodeOverlay(box, runs, { label, color }) {
     for (const g of got.filter((x) => !x.frf)) missingEl.append(h('li', { dataset: { run: String(g.r.id) } }, `${label(g.r)}: no frequency response (${g.why})`));
     box.dataset.frfRuns = ok.map((g) => g.r.id).join(',');
     if (!ok.length) { plotsEl.append(h('p.muted.empty', 'None of these runs has a frequency response (it needs a chirp or multisine reference).')); return charts; }
-    const keep = (fr, ys) => ys.map((v, i) => (fr.coherence[i] >= 0.9 ? v : null));
+    const known = (fr, i) => (fr.valid ? fr.valid[i] : true) && fr.coherence[i] >= 0.9;
+    const keep = (fr, ys) => ys.map((v, i) => (known(fr, i) ? v : null));
     const width = Math.max(320, (box.clientWidth || 700) - 24);
     // x spans the bins drawn (the estimate reaches Nyquist, the coherent band rarely does).
-    const fs = ok.flatMap((g) => g.frf.f.filter((f, i) => f > 0 && g.frf.coherence[i] >= 0.9));
+    const fs = ok.flatMap((g) => g.frf.f.filter((f, i) => f > 0 && known(g.frf, i)));
     const xr = fs.length ? [Math.min(...fs) / 1.2, Math.max(...fs) * 1.2] : null;
     for (const [key, yLabel, title] of [['mag_db', 'dB', '|H|'], ['phase_deg', 'deg', '∠H']]) {
       const data = uPlot.join(ok.map((g) => [g.frf.f, keep(g.frf, g.frf[key])]));

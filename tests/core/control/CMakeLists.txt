@@ -10,3 +10,4 @@ pealab_test(tuning_test tuning_test.cpp pealab_server)
 # Own binary: it replaces the global operator new to count allocations.
 pealab_test(control_alloc_test control_alloc_test.cpp pealab_core)
 pealab_test(olnn_sta_test olnn_sta_test.cpp pealab_core)
+pealab_test(feedforward_test feedforward_test.cpp pealab_core)

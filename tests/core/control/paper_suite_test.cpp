@@ -14,7 +14,9 @@ const Gains kPaperOnly[] = {Gains::kPaper};
 
 TEST(PaperSuite, JobsCoverTheTableTheOtherStagesAndTheIdentification) {
   const auto jobs = paper_suite_jobs(kPaperOnly, {});
-  ASSERT_EQ(jobs.size(), 4u * 5 + 3u * 5 * 2 + 2);
+  // Nominal: open loop + 3 controllers + 2 baselines with feedforward, 5 scenarios each; the 5
+  // compared columns on 2 other stages; their loop probes on 3 stages; 2 identification runs.
+  ASSERT_EQ(jobs.size(), 6u * 5 + 5u * 5 * 2 + 5u * 3 + 2);
   std::map<std::string, int> per_variant;
   for (const auto& j : jobs) {
     ++per_variant[j.variant];
@@ -22,6 +24,12 @@ TEST(PaperSuite, JobsCoverTheTableTheOtherStagesAndTheIdentification) {
     if (j.variant != kIdentification) {
       EXPECT_EQ(j.config.controller.type, j.controller);
       EXPECT_EQ(j.config.scenario, j.scenario);
+      const auto* info = find_controller(j.controller);
+      if (const auto ff = find_param(info->schema, "feedforward"))
+        EXPECT_EQ(j.config.controller.params[*ff] > 0.0, j.feedforward) << j.controller;  // Table 1 + model inverse
+      else
+        EXPECT_FALSE(j.feedforward);
+      EXPECT_EQ(j.config.excitation.enabled(), j.scenario == "loop_probe");
     } else {
       EXPECT_EQ(j.config.controller.type, "open_loop");  // harmonic drive, sliding mode off
       EXPECT_EQ(j.learner_params.size(), find_controller("olnn_smc")->schema.size());
@@ -44,9 +52,9 @@ TEST(PaperSuite, JobsCoverTheTableTheOtherStagesAndTheIdentification) {
     }
     EXPECT_EQ(job_stage(j.variant), j.variant == kIdentification ? kNominal : std::string_view(j.variant));
   }
-  EXPECT_EQ(per_variant["nominal"], 20);
-  EXPECT_EQ(per_variant["perturbed"], 15);
-  EXPECT_EQ(per_variant["realistic"], 15);
+  EXPECT_EQ(per_variant["nominal"], 30 + 5);
+  EXPECT_EQ(per_variant["perturbed"], 25 + 5);
+  EXPECT_EQ(per_variant["realistic"], 25 + 5);
   EXPECT_EQ(per_variant["identification"], 2);
 }
 
@@ -103,23 +111,32 @@ TEST(PaperSuite, HybridJobReportsTheWindowAfterTheStep) {
 TEST(PaperSuite, TunedGainsNeedAPreset) {
   const Gains tuned[] = {Gains::kTuned};
   EXPECT_THROW(paper_suite_jobs(tuned, {}), std::invalid_argument);
-  const auto jobs = paper_suite_jobs(tuned, [](std::string_view t, std::string_view) -> std::optional<std::vector<double>> {
+  const auto jobs = paper_suite_jobs(tuned, [](std::string_view t, std::string_view, bool ff) -> std::optional<std::vector<double>> {
+    if (ff) return std::nullopt;  // no feedforward presets: those columns are left out
     auto p = default_params(*find_controller(t));
     p[0] *= 1.01;
     return p;
   });
   for (const auto& j : jobs) {
+    EXPECT_FALSE(j.feedforward);
     if (j.controller != "pid_dob" || j.variant != kNominal) continue;
     EXPECT_DOUBLE_EQ(j.config.controller.params[0], 0.644 * 1.01);
   }
+  // Identification runs on the gain set's own stage.
+  const Gains real[] = {Gains::kTunedRealistic};
+  const auto rj = paper_suite_jobs(real, [](std::string_view t, std::string_view, bool) -> std::optional<std::vector<double>> {
+    return default_params(*find_controller(t));
+  });
+  for (const auto& j : rj)
+    if (j.variant == kIdentification) EXPECT_EQ(j.config.backend.delay_samples, 1) << "realistic stage";
 }
 
 // pealab's controllers join a tuned gain set where it has their preset, on every stage, and never
 // the paper gains (they have no Table 1).
 TEST(PaperSuite, PealabControllersJoinTunedSetsWithAPreset) {
   auto lookup = [](bool sta) {
-    return TunedParamsLookup([sta](std::string_view t, std::string_view stage) -> std::optional<std::vector<double>> {
-      if (stage != "realistic" || t == "olnn_smc_v" || (t == "olnn_sta" && !sta)) return std::nullopt;
+    return TunedParamsLookup([sta](std::string_view t, std::string_view stage, bool ff) -> std::optional<std::vector<double>> {
+      if (stage != "realistic" || t == "olnn_smc_v" || (t == "olnn_sta" && !sta) || ff) return std::nullopt;
       return default_params(*find_controller(t));
     });
   };
@@ -133,7 +150,7 @@ TEST(PaperSuite, PealabControllersJoinTunedSetsWithAPreset) {
   EXPECT_EQ(count(with_sta, Gains::kPaper, "olnn_sta"), 0);
   const auto n = count(with_sta, Gains::kTunedRealistic, "olnn_sta");
   EXPECT_GT(n, 0);
-  EXPECT_EQ(n, count(with_sta, Gains::kTunedRealistic, "asmc"));  // the same scenarios and stages
+  EXPECT_EQ(n, count(with_sta, Gains::kTunedRealistic, "asmc"));  // the same scenarios, stages and probes
   EXPECT_EQ(with_sta.size(), without.size() + static_cast<std::size_t>(n));
   for (const auto& j : with_sta)
     if (j.controller == "olnn_sta") EXPECT_EQ(j.config.controller.type, "olnn_sta");
@@ -155,18 +172,20 @@ TEST(PaperSuite, IdentificationJobReportsCHat) {
   }
 }
 
-// Made-up results: OLNN-SMC 10x better than the better baseline everywhere.
+// Made-up results: OLNN-SMC 10x better than the better baseline everywhere; the feedforward
+// baselines a little better than without; every loop at Ms 3 dB.
 std::vector<SuiteJobResult> fake(const std::vector<SuiteJob>& jobs, double olnn_factor) {
   std::vector<SuiteJobResult> res;
   for (const auto& j : jobs) {
     SuiteJobResult r;
-    const double base = j.controller == "pid_dob" ? 0.03 : j.controller == "asmc" ? 0.02 : 0.1;
-    const double v = j.controller == "olnn_smc" ? 0.02 * olnn_factor : base;
+    const double base = (j.controller == "pid_dob" ? 0.03 : j.controller == "asmc" ? 0.02 : 0.1) * (j.feedforward ? 0.8 : 1.0);
+    const double v = j.controller == "olnn_smc" ? 0.016 * olnn_factor : base;
     r.metrics.e_rms = v;
     r.metrics.e_max = 1.5 * v;
     r.metrics.e_rl = 100 * 1.5 * v / 2.0;
     if (j.variant == kIdentification) r.finals = {{"c_hat_ratio", 1.1}, {"u_hat_fit", 0.01}};
     if (j.scenario == kHybridId) r.finals = {{"after_step_e_max", 1.5 * v}, {"after_step_e_rms", v}};
+    if (j.scenario == "loop_probe") r.finals = {{"margin_ms_db", 3.0}};
     res.push_back(r);
   }
   return res;
@@ -183,20 +202,26 @@ TEST(PaperSuite, ClaimsHoldWhenTheNumbersSaySo) {
   const auto rep = evaluate_paper_suite(jobs, fake(jobs, 0.1));
   std::size_t hybrid = 0;
   for (const auto& j : jobs) hybrid += j.scenario == kHybridId;
-  EXPECT_EQ(hybrid, 4u + 3u + 3u);
+  EXPECT_EQ(hybrid, 6u + 5u + 5u);
   ASSERT_EQ(rep.rows.size(), jobs.size() + hybrid);  // a second row per hybrid job
-  ASSERT_EQ(rep.claims.size(), 6u);
+  ASSERT_EQ(rep.claims.size(), 7u);
   for (const auto& c : rep.claims) {
     EXPECT_TRUE(c.holds) << c.id << ": " << c.evidence;
     EXPECT_FALSE(c.evidence.empty());
   }
-  // The paper's four claims, then pealab's robustness checks on the perturbed and realistic stages.
+  // The paper's four claims, then pealab's robustness checks on the perturbed and realistic
+  // stages and the Ms limit; each names its stage.
   const char* ids[] = {"erl_below_5pct", "erms_83p5pct_below", "smallest_emax_hybrid", "c_hat_near_m_over_a",
-                       "ranking_robust", "ranking_realistic"};
-  for (std::size_t i = 0; i < 6; ++i) {
+                       "ranking_robust", "ranking_realistic", "ms_within_limit"};
+  const char* stages[] = {"nominal", "nominal", "nominal", "nominal", "perturbed", "realistic", "nominal"};
+  for (std::size_t i = 0; i < 7; ++i) {
     EXPECT_EQ(rep.claims[i].id, ids[i]);
+    EXPECT_EQ(rep.claims[i].variant, stages[i]) << ids[i];
     EXPECT_EQ(rep.claims[i].origin, i < 4 ? ClaimOrigin::kPaper : ClaimOrigin::kPealab) << ids[i];
   }
+  // Claim 2 is judged against the best baseline with its feedforward, and says so.
+  EXPECT_NE(rep.claims[1].evidence.find("vs ASMC + FF"), std::string::npos) << rep.claims[1].evidence;
+  EXPECT_NE(rep.claims[1].evidence.find("without feedforward: ASMC"), std::string::npos) << rep.claims[1].evidence;
   EXPECT_NE(rep.claims[4].text.find("not a claim of the paper"), std::string::npos);
   EXPECT_NE(rep.claims[5].text.find("realistic"), std::string::npos);
 }
@@ -249,6 +274,76 @@ TEST(PaperSuite, ClaimsFailWhenTheNumbersDoNot) {
     if (jobs[i].controller == "olnn_smc" && jobs[i].variant == kRealistic && jobs[i].scenario == kHybridId)
       res[i].finals[0].second = 10.0;  // after the step: now the worst on the realistic stage
   EXPECT_FALSE(verdicts(evaluate_paper_suite(jobs, res))["ranking_realistic"]);
+}
+
+// Against the feedforward baselines: OLNN-SMC 86 % below ASMC but only 82.5 % below ASMC + FF
+// (0.0035 vs 0.016 and 0.02): the headline holds against the paper's baselines, not the best one.
+TEST(PaperSuite, PercentBelowIsAgainstTheBestBaselineWithFeedforward) {
+  const auto jobs = paper_suite_jobs(kPaperOnly, {});
+  auto res = fake(jobs, 1.0);
+  for (std::size_t i = 0; i < jobs.size(); ++i)
+    if (jobs[i].controller == "olnn_smc") res[i].metrics.e_rms = 0.0028;  // 86 % below 0.02, 82.5 % below 0.016
+  const auto rep = evaluate_paper_suite(jobs, res);
+  EXPECT_FALSE(verdicts(rep)["erms_83p5pct_below"]);
+  // Without the feedforward rows the same numbers pass: the check is what makes the difference.
+  std::vector<SuiteJob> no_ff;
+  std::vector<SuiteJobResult> no_ff_res;
+  for (std::size_t i = 0; i < jobs.size(); ++i)
+    if (!jobs[i].feedforward) {
+      no_ff.push_back(jobs[i]);
+      no_ff_res.push_back(res[i]);
+    }
+  EXPECT_TRUE(verdicts(evaluate_paper_suite(no_ff, no_ff_res))["erms_83p5pct_below"]);
+}
+
+// A row that sat at a DAC rail for more than 1 % of its window carries its diagnostics, is
+// marked saturated and is never the best baseline nor ranked above an unsaturated row.
+TEST(PaperSuite, SaturatedRowsAreMarkedAndNeverBest) {
+  const auto jobs = paper_suite_jobs(kPaperOnly, {});
+  auto res = fake(jobs, 1.0);
+  for (std::size_t i = 0; i < jobs.size(); ++i)
+    if (jobs[i].controller == "asmc") {
+      res[i].metrics.e_rms = 1e-4;  // the lowest of all, but on the rail
+      res[i].finals.emplace_back("diag_dac_rail_fraction", 0.3);
+      res[i].finals.emplace_back("diag_samples", 5000.0);
+    }
+  const auto rep = evaluate_paper_suite(jobs, res);
+  for (const auto& r : rep.rows) {
+    if (r.controller != "asmc" || r.scenario == kHybridId) continue;
+    EXPECT_TRUE(r.saturated());
+    EXPECT_EQ(r.diagnostics.warnings, std::vector<std::string>{"saturated"});
+  }
+  for (const auto& c : rep.claims)
+    if (c.id == "erms_83p5pct_below") {
+      EXPECT_EQ(c.evidence.find("vs ASMC "), std::string::npos) << c.evidence;  // PID+DOB + FF is the best now
+      EXPECT_NE(c.evidence.find("vs PID+DOB + FF"), std::string::npos) << c.evidence;
+    }
+}
+
+// The tuned_realistic claims are judged on the realistic stage; pealab's controllers get their
+// own check against the best baseline, feedforward included.
+TEST(PaperSuite, RealisticGainsAreJudgedOnTheRealisticStage) {
+  const Gains real[] = {Gains::kTunedRealistic};
+  const auto jobs = paper_suite_jobs(real, [](std::string_view t, std::string_view, bool) -> std::optional<std::vector<double>> {
+    return default_params(*find_controller(t));
+  });
+  auto res = fake(jobs, 0.1);
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    if (jobs[i].controller == "olnn_sta") res[i].metrics.e_rms = res[i].metrics.e_max = 0.001;
+    if (jobs[i].scenario == kHybridId && jobs[i].controller == "olnn_sta") res[i].finals = {{"after_step_e_max", 0.001}};
+    // OLNN-SMC's e_RL above 5 % on the nominal stage only: claim 1 still holds (realistic).
+    if (jobs[i].controller == "olnn_smc" && jobs[i].variant == kNominal) res[i].metrics.e_rl = 9.0;
+  }
+  const auto rep = evaluate_paper_suite(jobs, res);
+  auto v = verdicts(rep);
+  EXPECT_TRUE(v["erl_below_5pct"]);
+  EXPECT_TRUE(v["below_best_baseline_olnn_sta"]);
+  EXPECT_FALSE(v["below_best_baseline_olnn_smc_v"]);  // fake: 0.1 um, above every baseline
+  for (const auto& c : rep.claims) {
+    if (c.id.rfind("ranking_", 0) == 0) EXPECT_NE(c.variant, "realistic") << c.id;
+    else EXPECT_EQ(c.variant, "realistic") << c.id;
+  }
+  EXPECT_TRUE(v.count("ranking_nominal") && v.count("ranking_robust"));
 }
 
 TEST(PaperSuite, PaperTable2) {

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "experiment/loop_probe.hpp"
 #include "experiment/stage_variants.hpp"
 #include "experiment/tuning.hpp"
 #include "json/experiment_json.hpp"
@@ -72,9 +73,14 @@ TEST(Tuning, ObserverSeesProgressAndCanStopTheSearch) {
 TEST(Tuning, TargetPicksScenariosAndStage) {
   const auto* info = find_controller("pid_dob");
   const auto p = default_params(*info);
-  EXPECT_EQ(tuning_runs("pid_dob", p).size(), 4u);  // the four sines by default
-  const auto runs = tuning_runs("pid_dob", p, {{"sine_1hz", "hybrid_2+5hz"}, "perturbed"});
-  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_EQ(tuning_runs("pid_dob", p).size(), 5u);  // the four sines and the loop probe by default
+  EXPECT_EQ(tuning_runs("pid_dob", p).back().scenario, kLoopProbeId);
+  TuningTarget no_limit;
+  no_limit.max_ms_db = INFINITY;
+  EXPECT_EQ(tuning_runs("pid_dob", p, no_limit).size(), 4u);
+  auto runs = tuning_runs("pid_dob", p, {{"sine_1hz", "hybrid_2+5hz"}, "perturbed"});
+  ASSERT_EQ(runs.size(), 3u);
+  runs.pop_back();  // the probe
   for (const auto& c : runs) EXPECT_EQ(c.backend.plant, perturbed_plant());
   EXPECT_THROW(tuning_runs("pid_dob", p, {{"sine_3hz"}, "nominal"}), std::invalid_argument);
   EXPECT_THROW(tuning_runs("pid_dob", p, {{}, "wobbly"}), std::invalid_argument);
@@ -95,10 +101,91 @@ TEST(Tuning, PresetJsonRoundTrips) {
 TEST(FairTuning, BudgetScalesWithTheTunedDimensions) {
   for (const char* t : {"pid_dob", "asmc", "olnn_smc"})
     EXPECT_EQ(fair_budget(t, 80), 80 * static_cast<int>(tuning_space(t).size())) << t;
-  EXPECT_EQ(fair_budget("pid_dob", 80), 400);  // 5 dimensions
-  EXPECT_EQ(fair_budget("asmc", 80), 640);     // 8
-  EXPECT_EQ(fair_budget("olnn_smc", 80), 1040);  // 13: 2.6x PID+DOB's, so each dimension gets the same
+  EXPECT_EQ(fair_budget("pid_dob", 80), 480);  // 6 dimensions, the feedforward's form one of them
+  EXPECT_EQ(fair_budget("asmc", 80), 720);     // 9
+  EXPECT_EQ(fair_budget("olnn_smc", 80), 1040);  // 13
   EXPECT_EQ(fair_budget("open_loop", 80), 0);
+  // Without feedforward (the paper's baselines): that dimension is fixed, not searched.
+  const TuningTarget no_ff{{}, "nominal", {{"feedforward", 0.0}}};
+  EXPECT_EQ(fair_budget("pid_dob", 80, no_ff), 400);
+  EXPECT_EQ(fair_budget("asmc", 80, no_ff), 640);
+}
+
+// Fixed parameters leave the search; integer ones are searched over whole numbers only.
+TEST(Tuning, FixedAndIntegerParameters) {
+  const auto* info = find_controller("pid_dob");
+  const auto ff = *find_param(info->schema, "feedforward");
+  std::vector<std::vector<double>> seen;
+  const BatchCost record = [&](const std::vector<std::vector<double>>& c) {
+    seen.insert(seen.end(), c.begin(), c.end());
+    return bowl(c);
+  };
+  tune("pid_dob", 60, 3, record);
+  bool one = false, two = false;
+  for (const auto& p : seen) {
+    EXPECT_TRUE(p[ff] == 1.0 || p[ff] == 2.0) << p[ff];  // {1, 2}: the two forms of feedforward
+    one = one || p[ff] == 1.0;
+    two = two || p[ff] == 2.0;
+  }
+  EXPECT_TRUE(one && two);
+  seen.clear();
+  const TuningTarget no_ff{{}, "nominal", {{"feedforward", 0.0}}};
+  const auto r = tune("pid_dob", 60, 3, record, {}, no_ff);
+  for (const auto& p : seen) EXPECT_EQ(p[ff], 0.0);
+  EXPECT_EQ(r.params[ff], 0.0);
+  EXPECT_EQ(searched_dims("pid_dob", no_ff).size(), 5u);
+  EXPECT_THROW(base_params("pid_dob", {{}, "nominal", {{"wobble", 1.0}}}), std::invalid_argument);
+  EXPECT_THROW(base_params("pid_dob", {{}, "nominal", {{"feedforward", 3.0}}}), std::invalid_argument);
+  EXPECT_THROW(base_params("pid_dob", {{}, "nominal", {{"feedforward", 0.5}}}), std::invalid_argument);
+}
+
+// The Ms limit: over it a candidate is infeasible, ranked above every feasible one that does not
+// diverge and lower the nearer it is to the limit; the limit off, the plain mean.
+TEST(Tuning, MsLimitMakesACandidateInfeasible) {
+  using R = RunScore::Role;
+  const TuningTarget t;  // 6 dB
+  const std::vector<RunScore> ok{{R::kScenario, -3.0}, {R::kScenario, -2.0}, {R::kProbe, 0.0, 5.9}};
+  EXPECT_DOUBLE_EQ(candidate_cost(ok, t), -2.5);
+  const std::vector<RunScore> near{{R::kScenario, -3.0}, {R::kProbe, 0.0, 7.0}};
+  const std::vector<RunScore> far{{R::kScenario, -6.0}, {R::kProbe, 0.0, 13.0}};
+  const std::vector<RunScore> lost{{R::kScenario, -6.0}, {R::kProbe, 0.0, INFINITY}};
+  EXPECT_DOUBLE_EQ(candidate_cost(near, t), 4.1);
+  EXPECT_DOUBLE_EQ(candidate_cost(far, t), 4.7);
+  EXPECT_DOUBLE_EQ(candidate_cost(lost, t), 5.0);
+  TuningTarget off;
+  off.max_ms_db = INFINITY;
+  const std::vector<RunScore> plain{{R::kScenario, -3.0}, {R::kScenario, -2.0}};
+  EXPECT_DOUBLE_EQ(candidate_cost(plain, off), -2.5);
+  // The step, weighted: (sines + w step) / (n + w).
+  TuningTarget step = off;
+  step.step_emax_weight = 2.0;
+  const std::vector<RunScore> with_step{{R::kScenario, -3.0}, {R::kScenario, -2.0}, {R::kStep, -1.0}};
+  EXPECT_DOUBLE_EQ(candidate_cost(with_step, step), (-3.0 - 2.0 - 2.0) / 4.0);
+}
+
+// The real thing: the probe measures Table 1's gentle PID+DOB below the limit and an aggressive
+// one (of the order of the unconstrained nominal tuning: crossover ~400 Hz) above it.
+TEST(Tuning, ProbeRunRanksAnAggressiveLoopInfeasible) {
+  const auto* info = find_controller("pid_dob");
+  auto p = default_params(*info);
+  TuningTarget t;
+  t.scenarios = {"sine_1hz"};
+  EXPECT_LT(tuning_cost("pid_dob", p, t), 4.0);
+  p[*find_param(info->schema, "kp")] = 19.5;
+  p[*find_param(info->schema, "ki")] = 1.46e5;
+  p[*find_param(info->schema, "kd")] = 0.1;
+  p[*find_param(info->schema, "q_bandwidth_hz")] = 10.5;
+  p[*find_param(info->schema, "v_bandwidth_hz")] = 961.0;
+  EXPECT_GE(tuning_cost("pid_dob", p, t), 4.0);
+  t.max_ms_db = INFINITY;
+  EXPECT_LT(tuning_cost("pid_dob", p, t), 0.0);  // without the limit it tracks to the nanometre
+  // The step run's window is the one after the step.
+  t.step_emax_weight = 1.0;
+  const auto runs = tuning_runs("pid_dob", p, t);
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_EQ(runs[1].scenario, kStepRunId);
+  EXPECT_DOUBLE_EQ(runs[1].metrics.from, 2.5);
+  EXPECT_DOUBLE_EQ(runs[1].metrics.to, 5.0);
 }
 
 // The convergence summary of a history: exact steps, the last-quarter gain.
@@ -143,7 +230,7 @@ TEST(FairTuning, MultiSeedIsDeterministicAndKeepsTheBestSeed) {
   }
   EXPECT_EQ(a.report.best, b.report.best);
   EXPECT_EQ(a.report.budget, 6);
-  EXPECT_EQ(a.report.dims, 5);
+  EXPECT_EQ(a.report.dims, 6);
   double lo = 1e9, hi = -1e9;
   for (const auto& r : a.results) { lo = std::min(lo, r.cost); hi = std::max(hi, r.cost); }
   EXPECT_DOUBLE_EQ(a.report.spread(), hi - lo);
@@ -161,11 +248,11 @@ TEST(FairTuning, PresetJsonRoundTripsWithItsConvergenceReport) {
   EXPECT_EQ(json::parse_params(back_doc["params"], info->schema, default_params(*info), "params"), m.best().params);
   EXPECT_EQ(back_doc["tuning"]["stage"], "perturbed");
   EXPECT_EQ(back_doc["tuning"]["seed"], m.report.seeds[m.report.best].seed);
-  EXPECT_EQ(back_doc["tuning"]["budget"], 8);
+  EXPECT_EQ(back_doc["tuning"]["budget"], 9);
   const auto rep = json::convergence_from_json(back_doc["convergence"]);
   EXPECT_EQ(rep.budget_per_dim, 1);
-  EXPECT_EQ(rep.dims, 8);
-  EXPECT_EQ(rep.budget, 8);
+  EXPECT_EQ(rep.dims, 9);
+  EXPECT_EQ(rep.budget, 9);
   EXPECT_EQ(rep.stage, "perturbed");
   EXPECT_EQ(rep.best, m.report.best);
   ASSERT_EQ(rep.seeds.size(), 2u);
@@ -201,7 +288,9 @@ TEST(Presets, CommittedPresetsCarryTheirConvergenceReport) {
       ASSERT_TRUE(doc->contains("convergence")) << t << " " << g.stage;
       const auto rep = json::convergence_from_json((*doc)["convergence"]);
       EXPECT_EQ(rep.stage, g.stage);
-      EXPECT_EQ(rep.budget, fair_budget(t, rep.budget_per_dim)) << t << ": budget = B0 x D";
+      // D = the dimensions the preset says were searched.
+      EXPECT_EQ(rep.dims, static_cast<int>((*doc)["tuning"]["tuned"].size())) << t;
+      EXPECT_EQ(rep.budget, rep.budget_per_dim * rep.dims) << t << ": budget = B0 x D";
       EXPECT_GE(rep.seeds.size(), 3u) << t;
       EXPECT_EQ((*doc)["tuning"]["cost"].get<double>(), rep.seeds[rep.best].cost) << t << ": the best seed's preset";
       for (const auto& s : rep.seeds) EXPECT_LE(rep.seeds[rep.best].cost, s.cost);

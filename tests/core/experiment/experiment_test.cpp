@@ -32,7 +32,9 @@ bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; 
 void expect_same_figures(const Experiment& traced, const Experiment& online, const std::string& what) {
   const Metrics a = traced.metrics(), b = online.metrics();
   EXPECT_EQ(a.samples, b.samples) << what;
-  for (auto f : {&Metrics::e_rl, &Metrics::e_rms, &Metrics::e_max, &Metrics::u_rms, &Metrics::du_max, &Metrics::stroke})
+  for (auto f : {&Metrics::e_rl, &Metrics::e_rms, &Metrics::e_max, &Metrics::u_rms, &Metrics::du_max, &Metrics::stroke,
+                 &Metrics::e_rms_true, &Metrics::e_max_true, &Metrics::e_rl_true, &Metrics::e_max_run,
+                 &Metrics::e_rms_transient, &Metrics::settling_time})
     EXPECT_TRUE(same_bits(a.*f, b.*f)) << what << ": " << a.*f << " vs " << b.*f;
   const RunDiagnostics da = traced.diagnostics(), db = online.diagnostics();
   EXPECT_EQ(da.samples, db.samples) << what;

@@ -10,6 +10,7 @@
 #include <complex>
 #include <numbers>
 #include <random>
+#include <algorithm>
 
 #include "control/pid_dob.hpp"
 #include "experiment/experiment.hpp"
@@ -100,3 +101,83 @@ TEST(Frf, ClosedLoopOfTheLinearStageUnderPidDobMatchesTheAnalyticResponse) {
   // 28 Hz included).
   EXPECT_GE(checked, 25);  // every tone (30 of them) but a few
 }
+
+// A periodic multisine on the period's grid, analysed over whole periods without a window: the
+// known filter exactly (no window bias: a Hann window on the same record biases the tone bins),
+// and the bins between the tones marked invalid rather than coherent.
+TEST(Frf, PeriodicMultisineOverWholePeriodsHasNoWindowBias) {
+  const double fs = 5000.0;
+  const std::size_t period = 1000;  // 5 Hz grid
+  std::vector<double> x(period * 8), y(x.size());
+  std::vector<int> tone_bins;
+  for (int k = 3; k < 400; k += 7) tone_bins.push_back(k);
+  for (std::size_t n = 0; n < x.size(); ++n) {
+    double v = 0.0;
+    for (int k : tone_bins) v += std::cos(2.0 * std::numbers::pi * k * static_cast<double>(n) / period + 0.3 * k);
+    x[n] = v;
+  }
+  // y = 0.5 x[n] + 0.25 x[n-1] with the periodic extension (steady state).
+  for (std::size_t n = 0; n < x.size(); ++n) y[n] = 0.5 * x[n] + 0.25 * x[(n + x.size() - 1) % x.size()];
+  const auto r = estimate_periodic(x, y, fs, period, 2000.0);
+  EXPECT_EQ(r.method, "periodic");
+  ASSERT_EQ(r.f.size(), 400u);  // every bin of the grid up to 2 kHz is reported
+  std::size_t valid = 0;
+  for (std::size_t i = 0; i < r.f.size(); ++i) {
+    const int k = static_cast<int>(std::lround(r.f[i] / 5.0));
+    const bool tone = std::find(tone_bins.begin(), tone_bins.end(), k) != tone_bins.end();
+    EXPECT_EQ(r.valid[i], tone) << r.f[i];
+    if (!tone) continue;
+    EXPECT_EQ(r.averages[i], 8);
+    ++valid;
+    const cd h = 0.5 + 0.25 * std::polar(1.0, -2.0 * std::numbers::pi * r.f[i] / fs);
+    EXPECT_NEAR(std::abs(r.h[i] - h), 0.0, 1e-9) << r.f[i];
+  }
+  EXPECT_EQ(valid, tone_bins.size());  // bins 3 .. 395, all below 2 kHz
+  // The same record through Welch (Hann): the tones leak, the estimate is biased.
+  const auto w = estimate_frf(x, y, fs, 1024, 2000.0);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < w.f.size(); ++i)
+    if (w.valid[i]) {
+      const cd h = 0.5 + 0.25 * std::polar(1.0, -2.0 * std::numbers::pi * w.f[i] / fs);
+      worst = std::max(worst, std::abs(w.mag_db[i] - 20.0 * std::log10(std::abs(h))));
+    }
+  EXPECT_GT(worst, 1e-3);
+  // One period: one average, nothing valid.
+  const auto one = estimate_periodic(std::span(x).first(period), std::span(y).first(period), fs, period);
+  EXPECT_TRUE(std::none_of(one.valid.begin(), one.valid.end(), [](bool v) { return v; }));
+  EXPECT_THROW(estimate_periodic(std::span(x).first(10), std::span(y).first(10), fs, period), std::invalid_argument);
+}
+
+// A linear chirp 1 - 2000 Hz in 10 s: its low band lies in one Welch segment, so those bins have
+// one or two averages (coherence 1 says nothing there) and are not valid.
+TEST(Frf, ChirpLowBandHasTooFewAverages) {
+  const double fs = 5000.0;
+  std::vector<double> x(50000), y(x.size());
+  for (std::size_t n = 0; n < x.size(); ++n) {
+    const double t = static_cast<double>(n) / fs;
+    x[n] = std::sin(2.0 * std::numbers::pi * (1.0 * t + 0.5 * 199.9 * t * t));
+    y[n] = n ? 0.7 * x[n] + 0.2 * x[n - 1] : 0.7 * x[n];
+  }
+  const auto r = estimate_frf(x, y, fs);  // automatic: 8192-sample segments
+  bool checked = false;
+  for (std::size_t i = 0; i < r.f.size(); ++i) {
+    if (r.f[i] > 5.0 && r.f[i] < 20.0) {
+      EXPECT_LT(r.averages[i], kMinAverages) << r.f[i];
+      EXPECT_FALSE(r.valid[i]) << r.f[i];
+      EXPECT_GT(r.coherence[i], 0.99) << "what made it look certain";
+      checked = true;
+    }
+  }
+  EXPECT_TRUE(checked);
+  // White noise through the same filter: every bin carries every segment.
+  std::mt19937_64 rng(9);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  for (auto& v : x) v = nd(rng);
+  for (std::size_t n = 0; n < x.size(); ++n) y[n] = n ? 0.7 * x[n] + 0.2 * x[n - 1] : 0.7 * x[n];
+  const auto wn = estimate_frf(x, y, fs, 1024);
+  for (std::size_t i = 0; i < wn.f.size(); ++i) {
+    EXPECT_GE(wn.averages[i], 90) << wn.f[i];  // 96 segments; a rare low one may fall under 1e-3
+    EXPECT_TRUE(wn.valid[i]);
+  }
+}
+

@@ -9,6 +9,7 @@ import { METRIC_LABELS, METRIC_UNITS, paperValue } from '../paper.js';
 import { differences, unfinished, rankable } from '../comparable.js';
 import { diagnosticBadges } from '../diagnostics.js';
 import { bodeOverlay } from '../bode.js';
+import { loopOverlay } from '../loop.js';
 
 const TABLE2_METRICS = ['e_rl', 'e_rms', 'e_max'];
 const OTHER_METRICS = ['u_rms', 'du_max', 'stroke', 'samples'];
@@ -134,6 +135,12 @@ export async function mount(root, route) {
   root.append(bodeBox);
   const bodeDone = bodeOverlay(bodeBox, runs, { label, color: (r) => color.get(String(r.id)) })
     .then((cs) => { bodeCharts = cs; }).catch((e) => { bodeBox.append(h('p.muted', `Frequency response: ${e.message}`)); });
+  // The loops measured by the runs' probes (S and Nyquist with each run's Ms circle).
+  const loopBox = h('section.panel', { id: 'compare-loop' });
+  let loopCharts = [];
+  root.append(loopBox);
+  const loopDone = loopOverlay(loopBox, runs, { label, color: (r) => color.get(String(r.id)) })
+    .then((cs) => { loopCharts = cs; }).catch((e) => { loopBox.append(h('p.muted', `Loops: ${e.message}`)); });
   const cfgBox = h('section.panel', { id: 'compare-configs' });
   root.append(cfgBox);
   renderConfigs(cfgBox, runs, color);
@@ -144,6 +151,7 @@ export async function mount(root, route) {
     get(`/api/runs/${r.id}/trace${query({ channels: 'e', from: Math.max(windows[i][0], windows[i][1] - FFT_N * (r.dt || r.config.dt)), to: windows[i][1] })}`).catch(() => null),
   ])));
   await bodeDone;
+  await loopDone;
   if (disposed) return null;
 
   // Hysteresis: x against xd, plus the slope-1 baseline of the paper's Fig. 6.
@@ -198,6 +206,7 @@ export async function mount(root, route) {
     if (zoomCtl) zoomCtl.abort();
     for (const c of charts) c.destroy();
     for (const c of bodeCharts) c.destroy();
+    for (const c of loopCharts) c.destroy();
   };
 }
 

@@ -11,6 +11,7 @@ import { timingPanel } from '../timing.js';
 import { diagnosticBadges, statusWithDiagnostics, warningList } from '../diagnostics.js';
 import { roundToResolution, coalescer, finalParams } from '../tuning.js';
 import { bodeButton } from '../bode.js';
+import { loopPanel } from '../loop.js';
 
 const COLORS = { xd: '#3b4654', x: '#0072B2', e: '#D55E00', u: '#009E73', u_nn: '#CC79A7', u_smc: '#E69F00', k_s_hat: '#0072B2', c_hat: '#7f3c8d', x_true: '#56B4E9', d: '#8a2be2', sigma: '#D55E00' };
 const EXTRA_COLORS = ['#0072B2', '#D55E00', '#009E73', '#CC79A7', '#E69F00', '#56B4E9', '#7f3c8d', '#3b4654', '#b8860b', '#2f4f4f'];
@@ -565,6 +566,7 @@ export async function mount(root, route) {
     metricsPanel.append(h('div.row', { style: { marginTop: '8px' } }, h('a.btn.btn-sm', { href: '#/runs' }, 'All runs'),
       h('a.btn.btn-sm', { href: `#/compare?ids=${encodeURIComponent(id)}` }, 'Compare…')));
     bodeButton(metricsPanel, id, state.detail);
+    loopPanel(metricsPanel, id, state.detail);
   }
 
   // ---- tuning -------------------------------------------------------------------------------

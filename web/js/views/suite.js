@@ -118,6 +118,7 @@ export async function mount(root, route) {
         h('div.claim-head',
           h('span.badge', { class: c.holds ? 'verdict-holds' : 'verdict-fails' }, c.holds ? 'holds' : 'does not hold here'),
           h('span.tag', `claim ${c.id}`), c.gains ? h('span.tag', `${c.gains} gains`) : null,
+          c.variant ? h('span.tag', { dataset: { variant: c.variant } }, `on the ${c.variant} stage`) : null,
           c.origin ? h('span.tag', { class: `origin-${c.origin}`, title: c.origin === 'pealab' ? 'pealab\'s own check: not a claim of the paper' : 'a claim of the paper' }, c.origin === 'pealab' ? 'pealab\'s check' : 'the paper\'s claim') : null,
           h('span.text', c.text)),
         h('div.evidence', evidence(c.evidence))));
@@ -137,9 +138,13 @@ export async function mount(root, route) {
  */
 function table2(s, rows, gains, opt = {}) {
   const other = !!opt.stage;
-  const ctls = [...new Set([...CONTROLLER_ORDER, ...rows.map((r) => r.controller)])].filter((c) => rows.some((r) => r.controller === c));
+  // A column per controller, and per baseline with its feedforward ("PID+DOB + FF").
+  const colKey = (r) => `${r.controller}${r.feedforward ? '+ff' : ''}`;
+  const order = [...CONTROLLER_ORDER.flatMap((c) => [c, `${c}+ff`]), ...rows.map(colKey)];
+  const ctls = [...new Set(order)].filter((k) => rows.some((r) => colKey(r) === k));
+  const colLabel = (k) => { const r = rows.find((x) => colKey(x) === k); return (r && r.label) || controllerLabel(k); };
   const inWindow = (r, win) => !win || !r.window || r.window.id === win;
-  const find = (list, ctl, scen, win) => list.find((r) => r.controller === ctl && r.scenario === scen && inWindow(r, win));
+  const find = (list, ctl, scen, win) => list.find((r) => colKey(r) === ctl && r.scenario === scen && inWindow(r, win));
   const paperOf = (row, metric, scen, ctl) => {
     if (row && row.paper && typeof row.paper === 'object' && metric in row.paper) return row.paper[metric];
     if (row && row.window) return undefined;  // the server says where the paper's number belongs
@@ -154,8 +159,11 @@ function table2(s, rows, gains, opt = {}) {
     const cells = ctls.map((c) => find(rows, c, scen, win));
     if (cells.every((r) => !r)) continue;
     const ours = cells.map((r) => (r && r.metrics ? r.metrics[metric] : null));
-    const finite = ours.filter((v) => typeof v === 'number' && Number.isFinite(v));
+    // Best: the lowest of the runs that completed without sitting at a DAC rail (open loop aside).
+    const eligible = (r, i) => r && r.status === 'completed' && !r.saturated && !ctls[i].startsWith('open_loop');
+    const finite = ours.filter((v, i) => eligible(cells[i], i) && typeof v === 'number' && Number.isFinite(v));
     const best = finite.length > 1 && Math.min(...finite) !== Math.max(...finite) ? Math.min(...finite) : null;
+    if (!METRIC_LABELS[metric]) METRIC_LABELS[metric] = metric;
     const label = windowsOf(scen).size > 1 && winLabel ? `${scenarioLabel(scen)}, ${winLabel}` : scenarioLabel(scen);
     tbody.append(h('tr', { class: metric !== lastMetric ? 'group-start' : undefined, dataset: win ? { window: win } : {} },
       h('th', { scope: 'row' }, metric !== lastMetric ? `${METRIC_LABELS[metric]} (${METRIC_UNITS[metric]})` : ''),
@@ -174,9 +182,11 @@ function table2(s, rows, gains, opt = {}) {
         const data = other ? { stage: opt.stage, controller: c, scenario: scen, metric } : { controller: c, scenario: scen, metric };
         if (win) data.window = win;
         return [
-          h('td.num', { class: best !== null && v === best ? 'best' : undefined, dataset: data, title: bad ? `run ${r.status}` : undefined },
+          h('td.num', { class: best !== null && v === best && eligible(r, i) ? 'best' : undefined, dataset: { ...data, saturated: String(!!(r && r.saturated)) },
+            title: bad ? `run ${r.status}` : r && r.saturated ? `at a DAC rail ${(100 * r.diagnostics.dac_rail_fraction).toFixed(1)} % of the window: not the loop's figure, never the best` : undefined },
             r && r.run_id ? h('a', { href: `#/live/${r.run_id}`, title: `run #${r.run_id}` }, fixed(v, 4)) : fixed(v, 4),
-            bad ? h('span.badge.status-diverged', { style: { marginLeft: '4px' } }, r.status) : null),
+            bad ? h('span.badge.status-diverged', { style: { marginLeft: '4px' } }, r.status) : null,
+            r && r.saturated ? h('span.badge.status-diverged.saturated-mark', { style: { marginLeft: '4px' } }, '⚠ rail') : null),
           h('td.num.paper', pv === null || pv === undefined ? '—' : other ? fixed(pv, 4) : pv.toFixed(4)),
         ];
       })));
@@ -196,12 +206,27 @@ function table2(s, rows, gains, opt = {}) {
       : h('h2', `Table 2 analogue — ${gains} gains `, h('span.muted.small', gains === 'paper' ? 'Table 1 as printed' : 'from pealab tune: budget = B0 x tuned dimensions, best of several seeds (convergence below)')),
     h('div.table-wrap', h('table.metrics', { class: other ? `table2-stage table2-${opt.stage}` : 'table2', 'aria-label': `${other ? stageName : 'Table 2 analogue'}, ${gains} gains` },
       h('thead',
-        h('tr', h('th', { rowspan: '2' }, 'Errors'), h('th', { rowspan: '2' }, ''), ctls.map((c) => h('th', { colspan: '2', style: { textAlign: 'center' } }, controllerLabel(c)))),
+        h('tr', h('th', { rowspan: '2' }, 'Errors'), h('th', { rowspan: '2' }, ''), ctls.map((c) => h('th', { colspan: '2', style: { textAlign: 'center' } }, colLabel(c)))),
         h('tr', ctls.map(() => (other ? [h('th.num', opt.stage), h('th.num', 'nominal')] : [h('th.num', 'ours'), h('th.num', 'paper')])))),
       tbody)),
-    extraScen.length ? h('p.muted.small', `Also run: ${extraScen.join(', ')}.`) : null,
+    margins(rows, ctls, colKey, colLabel),
+    extraScen.filter((x) => x !== 'loop_probe').length ? h('p.muted.small', `Also run: ${extraScen.filter((x) => x !== 'loop_probe').join(', ')}.`) : null,
+    h('p.muted.small', '⚠ rail: more than 1 % of the window at a DAC rail (the stage did not get the command): marked, never highlighted as best. True: x_true − xd, the stage without its sensor.'),
     compareLinks);
   return box;
+}
+
+/** The loop probe's margins per column (GET /api/runs/{id}/loop of each loop_probe run). */
+function margins(rows, ctls, colKey, colLabel) {
+  const probes = rows.filter((r) => r.scenario === 'loop_probe' && r.margins);
+  if (!probes.length) return null;
+  const m = (k, f) => { const r = probes.find((x) => colKey(x) === k); return r ? f(r.margins, r) : null; };
+  const line = (name, f, digits) => h('tr', h('th', { scope: 'row' }, name),
+    ctls.map((k) => { const v = m(k, f); return h('td.num', { dataset: { controller: k, margin: name } }, v == null ? '—' : fmt(v, digits)); }));
+  return h('details.margins', { open: true }, h('summary.small', 'Measured loop (probe at u, stage held at 5 µm): margins'),
+    h('table.metrics', h('thead', h('tr', h('th', ''), ctls.map((k) => h('th.num', colLabel(k))))),
+      h('tbody', line('Ms (dB)', (x) => x.ms_db, 3), line('phase margin (°)', (x) => x.pm_deg, 3), line('gain margin (dB)', (x) => x.gm_db, 3),
+        line('crossover (Hz)', (x) => x.f_crossover, 4))));
 }
 
 /** Rows that are neither nominal nor perturbed (the identification experiment): as they come. */

@@ -1,0 +1,48 @@
+#include "signal/excitation.hpp"
+
+#include <cmath>
+#include <numbers>
+
+namespace pealab {
+
+namespace {
+std::uint64_t splitmix64(std::uint64_t x) noexcept {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+// (0, 1]: never 0, so log() below is finite.
+double unit(std::uint64_t bits) noexcept { return (static_cast<double>(bits >> 11) + 1.0) * 0x1.0p-53; }
+// A salt so the probe's noise is not the sensor noise's stream (that one is mt19937_64(seed)).
+constexpr std::uint64_t kSalt = 0x70726f6265ULL;  // "probe"
+}  // namespace
+
+const char* to_string(ExcitationConfig::At at) noexcept {
+  switch (at) {
+    case ExcitationConfig::At::kU: return "u";
+    case ExcitationConfig::At::kY: return "y";
+    case ExcitationConfig::At::kNone: break;
+  }
+  return "";
+}
+
+std::int64_t ExcitationConfig::period_samples(double dt) const noexcept {
+  if (noise || signal.type != ReferenceConfig::Type::kMultisine || !(signal.period > 0.0) || !(dt > 0.0)) return 0;
+  return std::llround(signal.period / dt);
+}
+
+Excitation::Excitation(const ExcitationConfig& cfg, double dt, std::uint64_t seed)
+    : cfg_(cfg), ref_(cfg.signal), dt_(dt), seed_(splitmix64(seed ^ kSalt)) {}
+
+double Excitation::at_sample(std::int64_t k) const noexcept {
+  if (k < 0 || !cfg_.enabled()) return 0.0;
+  if (cfg_.noise) {  // Box-Muller from two counter-based uniforms
+    const std::uint64_t h = splitmix64(seed_ ^ static_cast<std::uint64_t>(k));
+    const double u1 = unit(h), u2 = unit(splitmix64(h));
+    return cfg_.noise_std * std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
+  }
+  return ref_.at(static_cast<double>(k) * dt_).xd;
+}
+
+}  // namespace pealab
