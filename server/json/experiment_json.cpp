@@ -460,9 +460,7 @@ json reference_json(const ReferenceConfig& r) {
         if (t.phase != 0.0) o["phase"] = t.phase;
         tones.push_back(std::move(o));
       }
-      json o = {{"type", "multisine"}, {"offset", r.offset}, {"tones", tones}};
-      if (r.period > 0.0) o["period"] = r.period;
-      return o;
+      return {{"type", "multisine"}, {"offset", r.offset}, {"tones", tones}, {"period", r.period}};
     }
     case T::kStep: return {{"type", "step"}, {"initial", r.initial}, {"final", r.final_value}, {"time", r.time}};
     case T::kChirp:
