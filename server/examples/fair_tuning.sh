@@ -1,5 +1,5 @@
 #!/bin/sh
-# The fair tuning campaign behind the committed presets (web/docs/results/suite.md "Tuning"):
+# The fair tuning campaign behind the committed presets (web/docs/results/suite.md "The tuning campaign"):
 # every compared controller, on every tuning stage, with several seeds, the budget rule
 # budget = B0 x D (D = tuned dimensions) and the robustness limit Ms <= M dB, written where CMake
 # embeds them:

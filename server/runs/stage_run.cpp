@@ -182,6 +182,22 @@ void RunManager::execute_stage(const std::shared_ptr<LiveRun>& run_ptr) {
   const stages::StageConfig& stage = *registry_->find(cfg.backend.stage);
   auto log = spdlog::get("pealab");
 
+  // The real-time thread and its setup (mlockall faults in every page) come before the far side
+  // is told to begin: its watchdog counts from then.
+  realtime::RealtimeOptions ro;
+  ro.dt_s = cfg.dt;
+  ro.lock_memory = rt_setup_.lock_memory;
+  ro.fifo_priority = rt_setup_.priority;
+  ro.cpu = rt_setup_.cpu;
+  ro.max_consecutive_overruns = cfg.realtime.max_consecutive_overruns;
+  realtime::RealtimeLoop loop(ro);
+  try {
+    loop.prepare();
+  } catch (const std::exception& e) {
+    finish_without_result(run, "failed", std::string("stage '") + stage.name + "': no real-time thread: " + e.what());
+    return;
+  }
+
   // Setup: open the link or device, start the far side at the hold voltage, build the run.
   stages::HardwareStage* hw = nullptr;
   try {
@@ -211,14 +227,6 @@ void RunManager::execute_stage(const std::shared_ptr<LiveRun>& run_ptr) {
     started = store_.start_run(run.id());
   } catch (const std::exception&) {
   }
-
-  realtime::RealtimeOptions ro;
-  ro.dt_s = cfg.dt;
-  ro.lock_memory = rt_setup_.lock_memory;
-  ro.fifo_priority = rt_setup_.priority;
-  ro.cpu = rt_setup_.cpu;
-  ro.max_consecutive_overruns = cfg.realtime.max_consecutive_overruns;
-  realtime::RealtimeLoop loop(ro);
 
   auto figures = std::make_unique<LiveFigures>();
   ParamMailbox box;
