@@ -1,6 +1,7 @@
 #include "signal/excitation.hpp"
 
 #include <cmath>
+#include <complex>
 #include <numbers>
 
 namespace pealab {
@@ -33,7 +34,21 @@ std::int64_t ExcitationConfig::period_samples(double dt) const noexcept {
 }
 
 Excitation::Excitation(const ExcitationConfig& cfg, double dt, std::uint64_t seed)
-    : cfg_(cfg), ref_(cfg.signal), dt_(dt), seed_(splitmix64(seed ^ kSalt)) {}
+    : cfg_(cfg), ref_(cfg.signal), dt_(dt), seed_(splitmix64(seed ^ kSalt)) {
+  const auto n = cfg.period_samples(dt);
+  if (n <= 0 || n > 100'000'000) return;
+  // offset - sum A cos(w k dt + phase), each tone's phasor advanced by e^{i w dt} per sample (its
+  // rounding drift over a period of n samples is ~n 1e-16, far below any quantiser).
+  period_.assign(static_cast<std::size_t>(n), cfg.signal.offset);
+  for (const Tone& t : cfg.signal.tones) {
+    const std::complex<double> step = std::polar(1.0, 2.0 * std::numbers::pi * t.frequency * dt);
+    std::complex<double> z = std::polar(1.0, t.phase);
+    for (auto& v : period_) {
+      v -= t.amplitude * z.real();
+      z *= step;
+    }
+  }
+}
 
 double Excitation::at_sample(std::int64_t k) const noexcept {
   if (k < 0 || !cfg_.enabled()) return 0.0;
@@ -42,6 +57,7 @@ double Excitation::at_sample(std::int64_t k) const noexcept {
     const double u1 = unit(h), u2 = unit(splitmix64(h));
     return cfg_.noise_std * std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
   }
+  if (!period_.empty()) return period_[static_cast<std::size_t>(k % static_cast<std::int64_t>(period_.size()))];
   return ref_.at(static_cast<double>(k) * dt_).xd;
 }
 

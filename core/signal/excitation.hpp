@@ -5,6 +5,7 @@
 // (a bin-synchronous multisine for the loop's S, T and margins; a chirp; ...) or white noise.
 // The probe is off during the settle phase (t < 0) and starts with the run at t = 0.
 #include <cstdint>
+#include <vector>
 
 #include "signal/reference.hpp"
 
@@ -29,7 +30,9 @@ const char* to_string(ExcitationConfig::At at) noexcept;
 
 /// The probe's value at sample k (t = k dt), a pure function of k: the same value whatever order
 /// or how often it is asked (the noise is counter-based, splitmix64 of (seed, k)), so a delayed
-/// injection can look ahead. Allocation-free after construction.
+/// injection can look ahead. A periodic multisine is tabulated over one period at construction
+/// (every tone by phasor rotation, so a 480-tone probe costs one table lookup per sample instead
+/// of 480 cosines) and is periodic to the last bit. Allocation-free after construction.
 class Excitation {
  public:
   Excitation(const ExcitationConfig& cfg, double dt, std::uint64_t seed);
@@ -42,6 +45,7 @@ class Excitation {
   Reference ref_;
   double dt_;
   std::uint64_t seed_;
+  std::vector<double> period_;  // one period of a periodic multisine (empty otherwise)
 };
 
 }  // namespace pealab

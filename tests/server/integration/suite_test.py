@@ -50,13 +50,28 @@ class SuiteTest(unittest.TestCase):
                 self.assertEqual(r["stage"], "nominal" if r["variant"] == "identification" else r["variant"])
                 self.assertLess(r["window"]["from"], r["window"]["to"])
             hyb = [r for r in got["rows"] if r["scenario"] == "hybrid_2+5hz" and r["controller"] == "pid_dob"
-                   and r["variant"] == "nominal"]
+                   and r["variant"] == "nominal" and not r["feedforward"]]
             self.assertEqual([(r["window"]["id"], r["window"]["from"], r["window"]["to"]) for r in hyb],
                              [("whole", 0.0, 5.0), ("after_step", 2.5, 5.0)])
             self.assertEqual(hyb[0]["run_id"], hyb[1]["run_id"])
             self.assertNotIn("paper", hyb[0], "the paper's e_max is the transient after the step")
             self.assertEqual(hyb[1]["paper"], {"e_max": 0.4277})
-            self.assertEqual(len(got["rows"]), suite["total"] + 10)  # a second row per hybrid job
+            n_hybrid = sum(1 for r in got["rows"] if r["scenario"] == "hybrid_2+5hz") // 2
+            self.assertEqual(n_hybrid, 6 + 5 + 5)  # nominal: open loop and 5 columns; 5 on each other stage
+            self.assertEqual(len(got["rows"]), suite["total"] + n_hybrid)  # a second row per hybrid job
+            # Each baseline with and without its feedforward; every row with its diagnostics.
+            for ctl in ("pid_dob", "asmc"):
+                self.assertEqual({r["feedforward"] for r in got["rows"] if r["controller"] == ctl}, {True, False}, ctl)
+            for r in got["rows"]:
+                self.assertIn("dac_rail_fraction", r["diagnostics"])
+                self.assertEqual(r["saturated"], r["diagnostics"]["dac_rail_fraction"] > 0.01)
+            probes = [r for r in got["rows"] if r["scenario"] == "loop_probe"]
+            self.assertEqual(len(probes), 5 * 3)
+            for r in probes:
+                self.assertIn("ms_db", r["margins"])
+            # Claims name the stage they are judged on.
+            for c in got["claims"]:
+                self.assertIn(c["variant"], ("nominal", "perturbed", "realistic"))
             origins = {c["id"]: c["origin"] for c in got["claims"]}
             self.assertEqual(origins["smallest_emax_hybrid"], "paper")
             self.assertEqual(origins["ranking_robust"], "pealab")
@@ -88,6 +103,7 @@ class SuiteTest(unittest.TestCase):
                                         capture_output=True, text=True, check=True, timeout=300).stdout)
         tuning = cli["tuning"]["tuned"]
         for ctl in ("pid_dob", "asmc", "olnn_smc"):
+            self.assertFalse(tuning[ctl]["feedforward"])
             conv = tuning[ctl]["convergence"]
             self.assertEqual(conv["stage"], "nominal")
             self.assertEqual(conv["budget"], conv["budget_per_dim"] * conv["dims"], ctl)

@@ -44,6 +44,13 @@ class TuneTest(unittest.TestCase):
                                              "--threads", "1"], capture_output=True, text=True, check=True).stdout)
             self.assertEqual(got["params"], cli["params"])
             self.assertEqual(got["progress"]["best_cost"], cli["tuning"]["cost"])
+            # Under the default Ms limit, with the result's measured margins (the CLI's preset too).
+            self.assertEqual(got["max_ms_db"], 6)
+            self.assertEqual(got["objective"], {"step_emax_weight": 0})
+            self.assertIsInstance(got["margins"]["ms_db"], float, got["margins"])
+            self.assertEqual(got["margins"], cli["margins"])
+            self.assertEqual(cli["tuning"]["max_ms_db"], 6)
+            self.assertEqual(set(cli["objectives"]), {"sines", "sines_and_step"})
             st, presets = s.get("/api/gain-presets")
             saved = [p for p in presets if p["name"] == "it pid tuned"]
             self.assertEqual(len(saved), 1, presets)
@@ -109,6 +116,14 @@ class TuneTest(unittest.TestCase):
                 (ok | {"name": "paper"}, "name", "built-in"),
                 (ok | {"name": "a/b"}, "name", "preset name"),
                 (ok | {"threads": 8}, "threads", "unknown field"),
+                (ok | {"max_ms_db": -1}, "max_ms_db", "[0, 100]"),
+                (ok | {"max_ms_db": "6"}, "max_ms_db", "[0, 100]"),
+                (ok | {"objective": {"step_emax_weight": -2}}, "objective.step_emax_weight", "[0, 100]"),
+                (ok | {"objective": {"weight": 1}}, "objective.weight", "step_emax_weight"),
+                (ok | {"objective": 3}, "objective", "step_emax_weight"),
+                (ok | {"fixed": {"feedforward": 5}}, "fixed", "out of range"),
+                (ok | {"fixed": {"wobble": 1}}, "fixed", "not a parameter"),
+                (ok | {"fixed": {"feedforward": "no"}}, "fixed.feedforward", "number"),
             ]
             for body, field, text in cases:
                 st, r = s.post("/api/tune", body)
@@ -116,6 +131,18 @@ class TuneTest(unittest.TestCase):
                 self.assertEqual(r.get("field"), field, (body, r))
                 self.assertIn(text, r["error"], (body, r))
             self.assertEqual(s.get("/api/tune")[1]["jobs"], [])
+
+    def test_options_are_kept_with_the_job(self):
+        with harness.Server() as s:
+            st, job = s.post("/api/tune", {"controller": "pid_dob", "budget": 2, "scenarios": ["sine_10hz"],
+                                           "max_ms_db": None, "objective": {"step_emax_weight": 0.5},
+                                           "fixed": {"feedforward": 0}, "name": "it options"})
+            self.assertEqual(st, 201, job)
+            got = wait_job(s, job["id"])
+            self.assertEqual(got["status"], "completed", got)
+            self.assertEqual((got["max_ms_db"], got["objective"], got["fixed"]),
+                             (None, {"step_emax_weight": 0.5}, {"feedforward": 0}))
+            self.assertEqual(got["params"]["feedforward"], 0)
 
     def test_token_guards_the_posts(self):
         with harness.Server(token="s3cret-tune-token-0123") as s:
