@@ -1,7 +1,9 @@
-// pealab suite paper [--gains paper|tuned|tuned_realistic|both|all] [--json]: the paper's Table 2 and claims.
+// pealab suite paper [--gains paper|tuned|tuned_realistic|both|all] [--json] [--json-out FILE]: the paper's
+// Table 2 and claims.
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <fstream>
 #include <functional>
 #include <cstdio>
 #include <iostream>
@@ -24,6 +26,7 @@ namespace {
 struct SuiteOptions {
   std::string gains = "all";
   bool json = false;
+  std::string json_out;  // also write the JSON document here (one run gives the tables and their data)
   unsigned threads = 0;
 };
 
@@ -160,6 +163,11 @@ void tuning_note(std::ostream& os, Gains g) {
       if (d.contains("margins") && d["margins"].is_object() && d["margins"].value("ms_db", nlohmann::json()).is_number())
         os << ", Ms " << num("%.2f", d["margins"]["ms_db"].get<double>()) << " dB";
       os << ";";
+    } else if (d.contains("retuned") && d["retuned"] == false) {
+      os << "the gains of " << column_label(col.controller, false) << ", feedforward "
+         << num("%g", presets::tuned(col.controller, gain_set(g).stage, true).value_or(nlohmann::json::object())
+                          .value("feedforward", NAN))
+         << " added, not retuned;";
     } else {
       os << d.value("budget", 0) << " evaluations, one seed (no convergence report);";
     }
@@ -218,12 +226,20 @@ int run(const SuiteOptions& o) {
   const auto results = suite::run_suite_jobs(jobs, o.threads);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const SuiteReport rep = evaluate_paper_suite(jobs, results);
-  if (o.json) {
+  if (o.json || !o.json_out.empty()) {
     auto doc = json::to_json(rep);
     doc["tuning"] = presets::tuning_json(gains);  // how each tuned set was searched, and how converged
-    std::cout << doc.dump() << "\n";
+    if (!o.json_out.empty()) {
+      std::ofstream f(o.json_out, std::ios::binary | std::ios::trunc);
+      f << doc.dump() << "\n";
+      if (!f.flush()) {
+        std::cerr << "pealab suite paper: cannot write --json-out " << o.json_out << "\n";
+        return kExitBadInput;
+      }
+    }
+    if (o.json) std::cout << doc.dump() << "\n";
   }
-  else markdown(std::cout, rep, gains);
+  if (!o.json) markdown(std::cout, rep, gains);
   std::cerr << "pealab suite paper: " << jobs.size() << " runs in " << num("%.2f", secs) << " s on "
             << suite::worker_count(o.threads) << " threads\n";
   return 0;
@@ -241,6 +257,7 @@ void add_suite_command(CLI::App& app) {
                     "stage), both (paper + tuned) or all (every set with committed presets; the default)")
       ->check(CLI::IsMember(presets::gain_choices()));
   paper->add_flag("--json", opts->json, "print {\"rows\": [...], \"claims\": [...]} instead of markdown");
+  paper->add_option("--json-out", opts->json_out, "also write the JSON document (as --json prints it) to this file");
   paper->add_option("--threads", opts->threads, "worker threads (0 = all cores)");
   paper->callback([opts] {
     const int rc = run(*opts);

@@ -136,7 +136,8 @@ nlohmann::json tuning_json(std::span<const Gains> gains) {
       if (stage != set.stage) continue;
       const auto& t = doc.value("tuning", nlohmann::json::object());
       nlohmann::json o = {{"stage", stage}, {"feedforward", ff}};
-      for (const char* k : {"budget", "seed", "cost", "paper_cost", "tuned", "fixed", "max_ms_db", "step_emax_weight", "objective"})
+      for (const char* k : {"budget", "seed", "cost", "paper_cost", "tuned", "fixed", "max_ms_db", "step_emax_weight", "objective",
+                            "retuned", "derived_from"})
         if (t.contains(k)) o[k] = t[k];
       for (const char* k : {"margins", "objectives", "convergence"})
         if (doc.contains(k)) o[k] = doc[k];
