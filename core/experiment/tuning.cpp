@@ -114,6 +114,10 @@ std::vector<ExperimentConfig> tuning_runs(std::string_view type, std::span<const
   return v;
 }
 
+void throw_if_faulted(Experiment& exp) {
+  if (const char* fault = exp.controller().fault()) throw std::runtime_error(fault);
+}
+
 double run_cost(const Experiment& exp) noexcept {
   if (exp.status() != RunStatus::kCompleted) return kDivergedCost;
   const Metrics m = exp.metrics();
@@ -180,6 +184,7 @@ double tuning_cost(std::string_view type, std::span<const double> params, const 
   for (const auto& cfg : tuning_runs(type, params, target)) {
     Experiment exp(cfg);
     exp.run();
+    throw_if_faulted(exp);
     scores.push_back(score_run(exp));
   }
   return candidate_cost(scores, target);

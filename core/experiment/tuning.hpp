@@ -81,6 +81,10 @@ struct RunScore {
 RunScore score_run(const Experiment& exp);
 /// A candidate's cost from the scores of its runs (any order of roles; same order, same result).
 double candidate_cost(std::span<const RunScore> scores, const TuningTarget& target);
+/// Throws std::runtime_error with the controller's own message when a tuning run's controller
+/// faulted (a plugin that threw): such a candidate has no cost, and the search stops saying why
+/// instead of scoring a divergence.
+void throw_if_faulted(Experiment& exp);
 /// Runs the objective sequentially (reference evaluator): mean of run_cost over tuning_runs.
 double tuning_cost(std::string_view type, std::span<const double> params, const TuningTarget& target = {});
 

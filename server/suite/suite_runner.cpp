@@ -50,6 +50,7 @@ TuneResult tune_controller(std::string_view type, int budget, std::uint64_t seed
     run_longest_first(runs, threads, [&](std::size_t i) {
       Experiment exp(runs[i]);
       exp.run();
+      throw_if_faulted(exp);
       scores[i] = score_run(exp);
     });
     // Combined in run order: the same floating-point result whatever the thread count.

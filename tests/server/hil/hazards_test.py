@@ -20,7 +20,8 @@ import unittest
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "integration"))
 import harness  # noqa: E402
-from hil_procs import FarSide, free_udp_port, stage_entry, write_stages, sine, on_stage  # noqa: E402
+from hil_procs import FarSide, free_udp_port, stage_entry, write_stages, sine  # noqa: E402
+from hil_procs import on_stage as stage_experiment  # noqa: E402
 from udp_relay import (Relay, BEGIN, COMMAND, SAFE, REPLY, WATCHDOG_SAFE, SAFE_FLAG,  # noqa: E402
                        ADC_OVERRANGE)
 
@@ -28,6 +29,15 @@ TOKEN = "hazards-test-token-0123456789"
 PLUGINS = os.environ.get("PEALAB_HAZARD_PLUGINS", "")
 DAC_LSB = 10.0 / 65535  # the reference DAC: 16 bits over 0..10 V
 FINAL = ("completed", "faulted", "failed", "stopped", "diverged", "interrupted")
+
+
+def on_stage(exp, name):
+    """`exp` on stage `name`, overruns counted but not faulting (max_consecutive_overruns 0): each
+    hazard here is about something else, and a shared test machine can stall a loop for ten
+    samples in a row; the overrun policy has tests of its own."""
+    e = stage_experiment(exp, name)
+    e.setdefault("realtime", {"max_consecutive_overruns": 0})
+    return e
 
 
 def code_of(v):
@@ -96,6 +106,21 @@ def first_tampered_seq(records):
     """The seq of the first reply the relay forwarded after its last rule change."""
     t_rule = [r["t_ns"] for r in records if r["dir"] == "rule"][-1]
     return next(r["seq"] for r in records if r["dir"] == "down" and r["type"] == REPLY and r["t_ns"] > t_rule)
+
+
+def run_ids(answer):
+    """Every run id an answer names (values of `run_id` keys, at any depth)."""
+    out = []
+    if isinstance(answer, dict):
+        for k, v in answer.items():
+            if k == "run_id" and isinstance(v, int):
+                out.append(v)
+            else:
+                out += run_ids(v)
+    elif isinstance(answer, list):
+        for v in answer:
+            out += run_ids(v)
+    return out
 
 
 def wire_steps(records, start_code):
@@ -350,6 +375,8 @@ class EstopRace(unittest.TestCase):
             st_stop, r_stop = out["estop"]
             self.assertEqual(st_stop, 200, r_stop)
             if st_run == 201:
+                # Created before the e-stop latched: the e-stop faulted it and says so in its answer.
+                self.assertIn(r_run["id"], run_ids(r_stop), (round_no, r_stop))
                 run = rig.final(r_run["id"])
                 # No run missed: whichever came first, the run did not drive on after the e-stop.
                 self.assertEqual(run["status"], "faulted", (round_no, run))
@@ -365,12 +392,12 @@ class EstopRace(unittest.TestCase):
         # one host port while a run held the stage (a begin opens a run, a safe message ends it).
         driving_src = None
         for rec in rig.up():
-            if rec["type"] == BEGIN:
-                driving_src = rec["src"]
-            elif driving_src is not None:
+            if driving_src is not None:
                 self.assertEqual(rec["src"], driving_src, f"a datagram from a second socket while a run drove: {rec}")
                 if rec["type"] == SAFE:
                     driving_src = None
+            elif rec["type"] == BEGIN:
+                driving_src = rec["src"]
 
     def test_the_latch_survives_a_restart_and_reset_releases_it(self):
         rig = Rig(self)
