@@ -45,7 +45,7 @@ def main():
         ms = r["margins"].get("ms_db")
         meets = "meets" if isinstance(ms, (int, float)) and ms <= LIMIT_DB else "does not meet"
         print(f"{path.relative_to(a.presets)}: Ms {ms if ms is None else round(ms, 2)} dB, "
-              f"{meets} Ms <= {LIMIT_DB:g} dB (run {r.get('run_id', '-')})")
+              f"{meets} Ms <= {LIMIT_DB:g} dB")
     return 1 if missing else 0
 
 
