@@ -382,8 +382,12 @@ test('paper suite: one button, progress, Table 2 with the paper beside ours, cla
     assert.ok(n >= 9, `${v} stage cells (${n})`);
   }
   // The hybrid e_max in two windows; the paper's number beside the after-the-step reading only.
-  for (const w of ['whole', 'after_step']) assert.equal(await page.locator(`table.table2 tr[data-window="${w}"]`).count(), 1, `hybrid row ${w}`);
-  const pidPaper = (w) => page.locator(`table.table2 tr[data-window="${w}"] td[data-controller="pid_dob"] + td.paper`).textContent();
+  // (each window has its measured e_max row and its true e_max row; the paper's number is measured)
+  for (const w of ['whole', 'after_step']) {
+    assert.equal(await page.locator(`table.table2 tr[data-window="${w}"][data-metric="e_max"]`).count(), 1, `hybrid row ${w}`);
+    assert.equal(await page.locator(`table.table2 tr[data-window="${w}"][data-metric="e_max_true"]`).count(), 1, `hybrid true row ${w}`);
+  }
+  const pidPaper = (w) => page.locator(`table.table2 tr[data-window="${w}"][data-metric="e_max"] td[data-controller="pid_dob"] + td.paper`).textContent();
   assert.equal(await pidPaper('after_step'), '427.7');
   assert.equal(await pidPaper('whole'), '—');
   // Claims say whose they are: the robustness checks are pealab's.

@@ -177,7 +177,7 @@ function table2(s, rows, gains, opt = {}) {
     const best = finite.length > 1 && Math.min(...finite) !== Math.max(...finite) ? Math.min(...finite) : null;
     if (!METRIC_LABELS[metric]) METRIC_LABELS[metric] = metric;
     const label = windowsOf(scen).size > 1 && winLabel ? `${scenarioLabel(scen)}, ${winLabel}` : scenarioLabel(scen);
-    tbody.append(h('tr', { class: metric !== lastMetric ? 'group-start' : undefined, dataset: win ? { window: win } : {} },
+    tbody.append(h('tr', { class: metric !== lastMetric ? 'group-start' : undefined, dataset: win ? { metric, window: win } : { metric } },
       h('th', { scope: 'row' }, metric !== lastMetric ? `${METRIC_LABELS[metric]} (${shownUnit(metric)})` : ''),
       h('th', { scope: 'row', style: { fontWeight: 400 } }, label),
       ctls.map((c, i) => {
