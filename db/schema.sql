@@ -61,7 +61,10 @@ CREATE TABLE runs (
   plugin_sha256 TEXT,                         -- hex SHA-256 of that file
   study_id    INTEGER REFERENCES studies (id) ON DELETE SET NULL,
   study_index INTEGER,                        -- the point's index in its study
-  study_point TEXT                            -- JSON {PATH: VALUE} of the point
+  study_point TEXT,                           -- JSON {PATH: VALUE} of the point
+  preset      TEXT,                           -- the gain preset the params came from (controller.preset), or NULL
+  tune_job    INTEGER REFERENCES tune_jobs (id) ON DELETE SET NULL,  -- the tuning job that wrote that preset
+  note        TEXT    NOT NULL DEFAULT ''     -- the user's note (PATCH /api/runs/{id})
 );
 CREATE INDEX runs_by_created ON runs (created_at);
 CREATE INDEX runs_by_status ON runs (status);
@@ -96,13 +99,22 @@ CREATE TABLE events (
 );
 CREATE INDEX events_by_run ON events (run_id, id);
 
+-- A run's tags, a set (PATCH /api/runs/{id}); GET /api/runs?tag= filters by them.
+CREATE TABLE run_tags (
+  run_id INTEGER NOT NULL REFERENCES runs (id) ON DELETE CASCADE,
+  tag    TEXT    NOT NULL,                    -- 1-64 characters, no comma or control character
+  PRIMARY KEY (run_id, tag)
+);
+CREATE INDEX run_tags_by_tag ON run_tags (tag, run_id);
+
 -- Named controller presets saved by users (gain sets), offered in the form and as
 -- controller.preset in an experiment.
 CREATE TABLE presets (
   name       TEXT PRIMARY KEY,                -- unique, 1-80 characters
   controller TEXT NOT NULL,                   -- controller type the params belong to
   params     TEXT NOT NULL,                   -- JSON object {"name": value}, validated at the edge
-  created_at TEXT NOT NULL
+  created_at TEXT NOT NULL,
+  tune_job   INTEGER REFERENCES tune_jobs (id) ON DELETE SET NULL  -- the tuning job that wrote it, or NULL
 );
 
 -- Tuning jobs (POST /api/tune): `pealab tune`'s search run by the server, its progress and
@@ -128,4 +140,13 @@ CREATE TABLE tune_jobs (
   finished_at  TEXT,
   options      TEXT    NOT NULL DEFAULT '{}',   -- JSON {"max_ms_db", "objective": {"step_emax_weight"}, "fixed"}
   margins      TEXT                             -- JSON margins of the result, measured by the loop probe
+);
+
+-- The latched emergency stop of real stages: one row per latched stage, deleted when
+-- POST /api/estop/reset releases it (so the latch survives a restart).
+CREATE TABLE stage_estops (
+  stage      TEXT PRIMARY KEY,                -- the stages file's name of the stage
+  latched_at TEXT NOT NULL,                   -- ISO 8601 UTC
+  reason     TEXT NOT NULL,                   -- e.g. 'emergency stop'
+  source     TEXT NOT NULL                    -- who latched it, e.g. 'POST /api/estop'
 );

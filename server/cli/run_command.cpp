@@ -13,6 +13,8 @@
 #include "json/experiment_json.hpp"
 #include "json/trace_csv.hpp"
 #include "plugins/plugin_loader.hpp"
+#include "json/json_body.hpp"
+#include "presets/builtin_lookup.hpp"
 
 namespace pealab::cli {
 
@@ -29,7 +31,8 @@ std::string read_all(const std::string& path) {
     os << std::cin.rdbuf();
     return os.str();
   }
-  if (std::filesystem::is_directory(path)) throw json::ConfigError("", "'" + path + "' is a directory, not a config file");
+  std::error_code ec;  // a looping symlink is "cannot read", not an abort
+  if (std::filesystem::is_directory(path, ec)) throw json::ConfigError("", "'" + path + "' is a directory, not a config file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw json::ConfigError("", "cannot read config file '" + path + "'");
   std::ostringstream os;
@@ -46,7 +49,14 @@ int run(const RunOptions& o) {
   }
   ExperimentConfig cfg;
   try {
-    cfg = json::parse_experiment_text(read_all(o.config));
+    nlohmann::json doc;
+    try {
+      doc = json::parse_body(read_all(o.config));
+    } catch (const nlohmann::json::exception& e) {  // number overflow (1e999)
+      throw json::ConfigError("", std::string("invalid JSON: ") + e.what());
+    }
+    json::resolve_preset(doc, presets::builtin_lookup());  // controller.preset: the built-in gain sets
+    cfg = json::parse_experiment(doc);
   } catch (const json::ConfigError& e) {
     std::cerr << "pealab run: bad config: " << e.what() << "\n";
     return kExitBadInput;

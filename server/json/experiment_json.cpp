@@ -11,6 +11,7 @@
 #include <string_view>
 
 #include "control/controller.hpp"
+#include "experiment/reference_period.hpp"
 #include "experiment/experiment.hpp"
 
 namespace pealab::json {
@@ -387,10 +388,32 @@ ExperimentConfig parse_experiment(const json& j, const ParseLimits& limits) {
   // metrics window
   const json& m = member(j, "metrics");
   require_object(m, "metrics");
-  check_keys(m, "metrics", {"from", "to"});
-  // Bounded by the run itself: [-settle, duration] for from, [from, 1e5] for to.
-  c.metrics.from = number(m, "metrics", "from", field(S.metrics, "from").def, -c.settle, c.duration, "s");
-  c.metrics.to = number(m, "metrics", "to", c.duration, c.metrics.from, 1e5, "s");
+  check_keys(m, "metrics", {"from", "to", "periods"});
+  if (const auto np = m.find("periods"); np != m.end() && !np->is_null()) {
+    // The window follows the reference: its last N periods, so a sweep over frequency measures
+    // whole cycles at every point (from/to, when also given, must be what N periods make).
+    const double periods = number(m, "metrics", "periods", 0.0, 0.5, 1e4, "periods");
+    const double period = reference_period(c.reference);
+    if (period <= 0)
+      throw ConfigError("metrics.periods", "the reference has no period (allowed with sine, triangle and multisine)");
+    const double span = periods * period;
+    if (span > c.duration * (1 + 1e-12))  // the settle holds the reference: no period there
+      throw ConfigError("metrics.periods", num(periods) + " periods of " + num(1.0 / period) + " Hz are " + num(span) +
+                                               " s, longer than the duration (" + num(c.duration) + " s); allowed [0.5, " +
+                                               num(c.duration / period) + "] here");
+    const double from = c.duration - span, tol = 1e-9 * std::max(1.0, c.duration);
+    for (const char* k : {"from", "to"})
+      if (const auto v = m.find(k); v != m.end() && !v->is_null() &&
+          (!v->is_number() || std::abs(v->get<double>() - (k[0] == 'f' ? from : c.duration)) > tol))
+        throw ConfigError(std::string("metrics.") + k, "set by metrics.periods (" + num(k[0] == 'f' ? from : c.duration) +
+                                                          " s here): give periods or from/to, not both");
+    c.metrics.from = from;
+    c.metrics.to = c.duration;
+  } else {
+    // Bounded by the run itself: [-settle, duration] for from, [from, 1e5] for to.
+    c.metrics.from = number(m, "metrics", "from", field(S.metrics, "from").def, -c.settle, c.duration, "s");
+    c.metrics.to = number(m, "metrics", "to", c.duration, c.metrics.from, 1e5, "s");
+  }
   // The window must hold at least one sample: [from, to) with from < to and from < duration.
   if (c.metrics.to <= c.metrics.from || c.metrics.from >= c.duration)
     throw ConfigError(c.metrics.from >= c.duration ? "metrics.from" : "metrics.to",

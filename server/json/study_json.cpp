@@ -134,9 +134,11 @@ nlohmann::ordered_json parse_ordered(const std::string& text) {
   }
 }
 
-Study Study::parse_text(const std::string& text, const ParseLimits& limits) { return parse(parse_ordered(text), limits); }
+Study Study::parse_text(const std::string& text, const ParseLimits& limits, PresetLookup presets) {
+  return parse(parse_ordered(text), limits, std::move(presets));
+}
 
-Study Study::parse(const nlohmann::ordered_json& ordered, const ParseLimits& limits) {
+Study Study::parse(const nlohmann::ordered_json& ordered, const ParseLimits& limits, PresetLookup presets) {
   if (!ordered.is_object()) throw ConfigError("", "a study spec is an object {\"name\", \"base\", \"grid\" | \"vary\"}");
   const json spec(ordered);  // sorted keys, for lookups; the axes are read from `ordered`
   check_keys(spec, "", {"name", "base", "grid", "samples", "seed", "vary", "keep_traces", "rank_by"});
@@ -144,6 +146,7 @@ Study Study::parse(const nlohmann::ordered_json& ordered, const ParseLimits& lim
   s.spec_ = ordered;
   s.limits_ = limits;
   s.metrics_limits_ = limits;
+  s.presets_ = std::move(presets);
   s.metrics_limits_.max_values = std::numeric_limits<double>::infinity();  // no trace is kept
   if (auto it = spec.find("name"); it != spec.end()) {
     if (!it->is_string() || it->get<std::string>().size() > 200) throw ConfigError("name", "expected a string of at most 200 characters");
@@ -157,7 +160,15 @@ Study Study::parse(const nlohmann::ordered_json& ordered, const ParseLimits& lim
   check_simulated(s.base_, "base.");
   ExperimentConfig base_cfg;
   try {
-    base_cfg = parse_experiment(s.base_, s.metrics_limits_);
+    // With controller.type as an axis, the base's preset is checked for the axis's first type
+    // (the base's own type may not be one the preset covers); every point is checked below.
+    json first = s.base_;
+    if (auto g = spec.find("grid"); g != spec.end() && g->is_object())
+      if (auto t = g->find("controller.type"); t != g->end() && t->is_array() && !t->empty() && first.contains("controller") &&
+                                               first["controller"].is_object())
+        first["controller"]["type"] = t->front();
+    resolve_preset(first, s.presets_);
+    base_cfg = parse_experiment(first, s.metrics_limits_);
   } catch (const ConfigError& e) {
     throw ConfigError("base." + e.field(), std::string(e.what()).substr(e.field().empty() ? 0 : e.field().size() + 2));
   }
@@ -308,14 +319,22 @@ json Study::config(std::size_t k) const {
   return c;
 }
 
+std::string Study::preset() const {
+  const auto c = base_.find("controller");
+  if (c == base_.end() || !c->is_object()) return "";
+  const auto p = c->find("preset");
+  return p != c->end() && p->is_string() ? p->get<std::string>() : "";
+}
+
 ExperimentConfig Study::experiment(std::size_t k) const { return experiment_with(k, metrics_limits_); }
 
 ExperimentConfig Study::traced_experiment(std::size_t k) const { return experiment_with(k, limits_); }
 
 ExperimentConfig Study::experiment_with(std::size_t k, const ParseLimits& limits) const {
   try {
-    const json c = config(k);
+    json c = config(k);
     check_simulated(c, "");
+    resolve_preset(c, presets_);
     return parse_experiment(c, limits);
   } catch (const ConfigError& e) {
     const std::string msg = std::string(e.what()).substr(e.field().empty() ? 0 : e.field().size() + 2);

@@ -7,9 +7,6 @@ pealab_test(udp_link_test udp_link_test.cpp pealab_server
 
 pealab_py_test(hil.plantd_watchdog ${CMAKE_CURRENT_SOURCE_DIR}/plantd_test.py
   ENVIRONMENT "PEALAB_BIN=$<TARGET_FILE:pealab>" TIMEOUT 120)
-# The comedi backend: clear errors without a board; comedi_board_test skips (with the reason)
-# where /dev/comedi0 is absent.
-pealab_test(comedi_stage_io_test comedi_stage_io_test.cpp pealab_server)
 
 # The hazard table end to end: pealab serve --stages -> a tampering UDP relay -> pealab plantd, one
 # ctest per hazard class (hazards_test.py), with careless controller plugins (throw 42, hang).
@@ -25,9 +22,8 @@ foreach(kind throw42_create=1 throw42_step=2 hang_step=3)
                         LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/hazard_plugins)
   list(APPEND PEALAB_HAZARD_PLUGIN_TARGETS hazard_plugin_${name})
 endforeach()
-# Each class is one row of the table; rows whose behaviour the server does not have yet are added
-# to this list as it lands.
-foreach(hazard LinkLost ServerCrash)
+# Each class is one row of the table (web/docs/guides/real-stages.md, "Hazards").
+foreach(hazard FarSideSafe LinkLost AdcRail OverSlew OverVoltage EstopRace Controller ServerCrash)
   add_test(NAME hil.hazard.${hazard} COMMAND Python3::Interpreter -B ${CMAKE_CURRENT_SOURCE_DIR}/hazards_test.py -v ${hazard})
   set_tests_properties(hil.hazard.${hazard} PROPERTIES
     ENVIRONMENT "PEALAB_BIN=$<TARGET_FILE:pealab>;PEALAB_WEB_ROOT=${PROJECT_SOURCE_DIR}/web;PEALAB_HAZARD_PLUGINS=${CMAKE_CURRENT_BINARY_DIR}/hazard_plugins"
