@@ -31,6 +31,7 @@ ProbeAnalysis analyse_probe(const ExperimentConfig& cfg, std::span<const double>
   }
   a.window.samples = len;
   a.window.to = have ? a.window.from + static_cast<double>(len) * cfg.dt : to;
+  if (segment == 0 && period == 0 && !ex.noise) segment = sweep_segment(1.0 / cfg.dt, sweep_rate(ex.signal), len);
   auto cut = [&](std::span<const double> s) { return s.subspan(first, len); };
   a.loop = measure_loop(ex.at, cut(exc), cut(u), cut(x), 1.0 / cfg.dt, period, segment, f_max);
   return a;

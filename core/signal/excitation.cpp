@@ -19,6 +19,11 @@ double unit(std::uint64_t bits) noexcept { return (static_cast<double>(bits >> 1
 constexpr std::uint64_t kSalt = 0x70726f6265ULL;  // "probe"
 }  // namespace
 
+double sweep_rate(const ReferenceConfig& r) noexcept {
+  if (r.type != ReferenceConfig::Type::kChirp || !(r.sweep_time > 0.0)) return 0.0;
+  return std::abs(r.frequency_end - r.frequency) / r.sweep_time;
+}
+
 const char* to_string(ExcitationConfig::At at) noexcept {
   switch (at) {
     case ExcitationConfig::At::kU: return "u";

@@ -25,6 +25,10 @@ struct ExcitationConfig {
   std::int64_t period_samples(double dt) const noexcept;
 };
 
+/// A chirp's sweep rate |f1 - f0| / sweep_time (Hz/s); 0 for any other waveform. Welch's
+/// automatic segment for a swept record follows it (signal/frf.hpp: sweep_segment).
+double sweep_rate(const ReferenceConfig& r) noexcept;
+
 /// "u" / "y" / "" (none).
 const char* to_string(ExcitationConfig::At at) noexcept;
 

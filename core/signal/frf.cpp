@@ -80,14 +80,30 @@ void finish_response(FrequencyResponse& r) {
   }
 }
 
+namespace {
+std::size_t default_segment(std::size_t samples) {
+  std::size_t segment = 64;
+  while (segment * 2 <= samples / 4) segment *= 2;
+  return segment;
+}
+}  // namespace
+
+std::size_t sweep_segment(double fs, double rate, std::size_t samples) {
+  std::size_t segment = default_segment(samples);
+  if (!(rate > 0.0) || !std::isfinite(rate) || !(fs > 0.0)) return segment;
+  const auto sweeps_at_most_a_bin_per_segment = [&](std::size_t n) {
+    const double t = static_cast<double>(n) / fs;
+    return t * t * rate <= 1.0;
+  };
+  while (segment > 64 && !sweeps_at_most_a_bin_per_segment(segment)) segment /= 2;
+  return segment;
+}
+
 FrequencyResponse estimate_frf(std::span<const double> x, std::span<const double> y, double fs, std::size_t segment,
                                double f_max) {
   if (x.size() != y.size()) throw std::invalid_argument("estimate_frf: input and output lengths differ");
   if (!(fs > 0.0)) throw std::invalid_argument("estimate_frf: fs must be positive");
-  if (segment == 0) {
-    segment = 64;
-    while (segment * 2 <= x.size() / 4) segment *= 2;
-  }
+  if (segment == 0) segment = default_segment(x.size());
   if ((segment & (segment - 1)) != 0 || segment < 8) throw std::invalid_argument("estimate_frf: segment must be a power of two >= 8");
   if (x.size() < segment) throw std::invalid_argument("estimate_frf: fewer samples than one segment");
   const std::size_t half = segment / 2;  // bins 1 .. half-1 (Nyquist left out)

@@ -56,6 +56,15 @@ struct FrequencyResponse {
 FrequencyResponse estimate_frf(std::span<const double> x, std::span<const double> y, double fs,
                                std::size_t segment = 0, double f_max = 1e300);
 
+/// The automatic Welch segment for a linear sweep of `rate` Hz/s over a record of `samples` at fs:
+/// the largest power of two N (64 <= N <= the default, samples/4) with (N/fs)^2 rate <= 1, so
+/// the sweep takes at least one segment length to cross one bin width fs/N. A segment of the
+/// default length (a quarter of the record) sees the whole sweep in about four segments, so every
+/// bin gets one or two averages and none is valid; at this length the sweep lingers in each bin's
+/// Hann main lobe (4 bins) for 4 segment lengths, 8 half-overlapped segments: at least
+/// kMinAverages carry it. Fewer bins, each one averaged. rate <= 0 (or not finite): the default.
+std::size_t sweep_segment(double fs, double rate, std::size_t samples);
+
 /// H1 estimate over whole periods of `period` samples (any length), no window: every bin of the
 /// period's grid f_k = k fs / period (k >= 1) up to f_max. The record is cut into
 /// floor(size / period) blocks from its first sample (the rest is dropped). Throws

@@ -59,10 +59,16 @@ Json frf_answer(const std::optional<ExperimentConfig>& cfg, const std::string& i
                                  "' (a multisine reference or probe with \"period\")");
   const auto [a, b] = window(c.t, q.from, q.to);
   const auto sub = [&](std::span<const double> s) { return s.subspan(a, b - a); };
+  // A swept input's automatic segment follows its sweep rate (each bin averaged, not one segment).
+  std::size_t segment = q.segment;
+  if (segment == 0 && period == 0 && cfg && b > a) {
+    const bool probe = input == "exc" && !cfg->excitation.noise;
+    segment = sweep_segment(fs, sweep_rate(probe ? cfg->excitation.signal : cfg->reference), b - a);
+  }
   FrequencyResponse r;
   try {
     r = period > 0 ? estimate_periodic(sub(c.input), sub(c.output), fs, period, q.f_max)
-                   : estimate_frf(sub(c.input), sub(c.output), fs, q.segment, q.f_max);
+                   : estimate_frf(sub(c.input), sub(c.output), fs, segment, q.f_max);
   } catch (const std::invalid_argument& e) {
     throw BadQuery(period > 0 ? "from" : "segment",
                    std::string(e.what()) + " (" + std::to_string(b - a) + " samples in [" + num(q.from) + ", " +

@@ -224,8 +224,10 @@ test('compare: one Bode overlay of the runs with a frequency response; the other
 });
 
 test('run view: a chirp run shows its Bode plot in the main column, over the excited band, phase unwrapped', async () => {
-  const chirp = await A.post('/api/runs', { name: 'e2e bode', duration: 5, settle: 0.5, dt: 0.0002,
-    reference: { type: 'chirp', amplitude: 1, offset: 5, f0: 2, f1: 60, sweep_time: 5 }, controller: { type: 'pid_dob', params: {} } });
+  // 10-110 Hz in 10 s (10 Hz/s): the automatic segment is 1024 samples (4.9 Hz bins, each averaged
+  // over several segments, so valid); the band's lower end sits above the first bin.
+  const chirp = await A.post('/api/runs', { name: 'e2e bode', duration: 10, settle: 0.5, dt: 0.0002,
+    reference: { type: 'chirp', amplitude: 1, offset: 5, f0: 10, f1: 110, sweep_time: 10 }, controller: { type: 'pid_dob', params: {} } });
   await A.waitFinished(chirp.id);
   await go(`#/live/${chirp.id}`, 'live-stored');
   await page.waitForSelector('#frf .bode-chart[data-quantity="coherence"] canvas');
@@ -234,18 +236,18 @@ test('run view: a chirp run shows its Bode plot in the main column, over the exc
   const frfBox = await page.locator('#frf').boundingBox();
   const chartsBox = await page.locator('#live-charts').boundingBox();
   assert.ok(frfBox.width >= chartsBox.width - 2, `Bode ${frfBox.width} px wide, charts ${chartsBox.width} px`);
-  // The axis spans the excited 2-60 Hz band, not the estimate's 1 Hz..2.5 kHz.
+  // The axis spans the excited 10-110 Hz band (widened by a third), not the estimate's 4.9 Hz..2.5 kHz.
   const xMin = Number(await page.getAttribute('#frf-plots', 'data-x-min'));
   const xMax = Number(await page.getAttribute('#frf-plots', 'data-x-max'));
-  assert.ok(xMin > 1 && xMin < 2 && xMax > 60 && xMax < 100, `x range ${xMin}..${xMax}`);
-  assert.match(await page.textContent('#frf-note'), /band 2–60 Hz/);
+  assert.ok(xMin > 7 && xMin < 10 && xMax > 110 && xMax < 150, `x range ${xMin}..${xMax}`);
+  assert.match(await page.textContent('#frf-note'), /band 10–110 Hz/);
   // Tick labels are whole 1-2-5 values (no "1.017").
   const ticks = (await page.locator('#frf .bode-chart[data-quantity="mag_db"] .u-axis').first().allInnerTexts()).join(' ');
   assert.doesNotMatch(ticks, /\d\.\d{3}/, `ticks: ${ticks}`);
   // The unwrapped phase the charts draw: no jump of 180 deg or more between trusted neighbours.
   const frf = await A.get(`/api/runs/${chirp.id}/frf`);
   const { bodeView, excitedBand } = await import('../../web/js/bode-math.js');
-  const view = bodeView(frf, excitedBand({ type: 'chirp', f0: 2, f1: 60 }));
+  const view = bodeView(frf, excitedBand({ type: 'chirp', f0: 10, f1: 110 }));
   const trusted = view.phase.filter((p, i) => view.ok[i]);
   assert.ok(trusted.length > 10, `${trusted.length} trusted bins`);
   for (let i = 1; i < trusted.length; i++) assert.ok(Math.abs(trusted[i] - trusted[i - 1]) < 180, `phase step at ${i}`);

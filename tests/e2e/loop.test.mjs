@@ -56,11 +56,14 @@ test('run view: margins, Bode of S/T/PS and the Nyquist plot with the Ms circle'
 
 test('compare: two probed loops overlaid with their Ms circles; a run without a probe listed', async () => {
   const a = await A.post('/api/runs', held({ kp: 19.5, ki: 1.46e5, kd: 0.1, q_bandwidth_hz: 10.5, v_bandwidth_hz: 961 }, { name: 'aggressive' }));
-  const b = await A.post('/api/runs', held({ kp: 2, ki: 2000, kd: 1e-4 }, { name: 'mild' }));
+  // The mild loop is Table 1's gains (the schema's defaults). kp 2, ki 2000 with the default 100 Hz Q
+  // looked milder but is not: it limit-cycles near 55 Hz (1.2 um rms holding 5 um, 10 % at a rail).
+  const b = await A.post('/api/runs', held({}, { name: 'mild' }));
   const c = await A.post('/api/runs', { name: 'no probe', duration: 0.3, settle: 0.05, controller: { type: 'pid_dob', params: {} } });
   for (const r of [a, b, c]) await A.waitFinished(r.id);
   const la = await A.get(`/api/runs/${a.id}/loop`), lb = await A.get(`/api/runs/${b.id}/loop`);
-  assert.ok(la.margins.ms_db > lb.margins.ms_db);
+  assert.ok(lb.margins.ms_db < 6 && lb.warnings.length === 0, `a mild, unsaturated loop: Ms ${lb.margins.ms_db}, ${JSON.stringify(lb.warnings)}`);
+  assert.ok(la.margins.ms_db > lb.margins.ms_db + 3, `Ms ${la.margins.ms_db} (aggressive) against ${lb.margins.ms_db} (mild)`);
   await page.goto(`${server.url}/#/compare?ids=${a.id},${b.id},${c.id}`);
   await page.waitForSelector('main[data-ready="compare"]', { timeout: 30000 });
   await page.waitForSelector('#compare-loop svg.nyquist');

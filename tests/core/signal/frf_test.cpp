@@ -181,3 +181,44 @@ TEST(Frf, ChirpLowBandHasTooFewAverages) {
   }
 }
 
+
+// The same sweep with the segment chosen for it (sweep_segment): every bin inside the sweep is
+// averaged at least kMinAverages times, valid, and the known filter is recovered there. For the
+// sweeps the dashboard offers (2-60 Hz in 5 s, 1-100 Hz in 5 s, 1-2000 Hz in 10 s) it is valid
+// in every bin of the sweep, where the default segment leaves (almost) none valid.
+TEST(Frf, ChirpWithItsSweepSegmentIsAveragedInEveryBinOfTheSweep) {
+  const double fs = 5000.0;
+  struct Sweep { double f0, f1, time; };
+  for (const Sweep sw : {Sweep{1.0, 2000.0, 10.0}, Sweep{2.0, 60.0, 5.0}, Sweep{1.0, 100.0, 5.0}}) {
+    const double rate = (sw.f1 - sw.f0) / sw.time;
+    std::vector<double> x(static_cast<std::size_t>(sw.time * fs)), y(x.size());
+    for (std::size_t n = 0; n < x.size(); ++n) {
+      const double t = static_cast<double>(n) / fs;
+      x[n] = std::sin(2.0 * std::numbers::pi * (sw.f0 * t + 0.5 * rate * t * t));
+      y[n] = n ? 0.7 * x[n] + 0.2 * x[n - 1] : 0.7 * x[n];
+    }
+    const std::size_t seg = sweep_segment(fs, rate, x.size());
+    EXPECT_LE(std::pow(seg / fs, 2) * rate, 1.0) << sw.f1;
+    EXPECT_GT(std::pow(2 * seg / fs, 2) * rate, 1.0) << "the largest such power of two";
+    const auto def = estimate_frf(x, y, fs);
+    const auto r = estimate_frf(x, y, fs, seg);
+    int inside = 0, valid_default = 0, default_bins = 0;
+    for (std::size_t i = 0; i < r.f.size(); ++i) {
+      // Bins a main lobe (2 bins) inside the sweep's ends.
+      if (r.f[i] < sw.f0 + 2.0 * fs / seg || r.f[i] > sw.f1 - 2.0 * fs / seg) continue;
+      ++inside;
+      EXPECT_GE(r.averages[i], kMinAverages) << sw.f1 << " Hz sweep, bin " << r.f[i];
+      EXPECT_TRUE(r.valid[i]) << sw.f1 << " Hz sweep, bin " << r.f[i];
+      const std::complex<double> exact =
+          0.7 + 0.2 * std::exp(std::complex<double>(0.0, -2.0 * std::numbers::pi * r.f[i] / fs));
+      EXPECT_NEAR(r.mag_db[i], 20.0 * std::log10(std::abs(exact)), 0.05) << r.f[i];
+    }
+    EXPECT_GE(inside, 8) << sw.f1;
+    for (std::size_t i = 0; i < def.f.size(); ++i) {
+      default_bins += def.f[i] > sw.f0 && def.f[i] < sw.f1;
+      valid_default += def.valid[i] && def.f[i] > sw.f0 && def.f[i] < sw.f1;
+    }
+    EXPECT_LT(10 * valid_default, default_bins) << "the default segment of a " << sw.f1 << " Hz sweep";
+  }
+  EXPECT_EQ(sweep_segment(fs, 0.0, 50000), 8192u) << "not a sweep: the default (a quarter of the record)";
+}

@@ -159,16 +159,20 @@ class StudyTest(unittest.TestCase):
 
 
 class FrfTest(unittest.TestCase):
+    def finished_run(self, s, cfg):
+        st, run = s.post("/api/runs", cfg)
+        self.assertEqual(st, 201, run)
+        deadline = time.time() + 60
+        while time.time() < deadline and s.get(f"/api/runs/{run['id']}")[1]["status"] in ("queued", "running"):
+            time.sleep(0.1)
+        return run
+
     def test_frequency_response_of_a_multisine_run(self):
         with harness.Server(workers=1) as s:
             tones = [{"amplitude": 0.05, "frequency": 5000.0 * m / 4096} for m in range(1, 40, 2)]
             cfg = {"duration": 4.0, "settle": 0.5, "reference": {"type": "multisine", "offset": 5.0, "tones": tones},
                    "controller": {"type": "pid_dob", "params": {}}}
-            st, run = s.post("/api/runs", cfg)
-            self.assertEqual(st, 201, run)
-            deadline = time.time() + 60
-            while time.time() < deadline and s.get(f"/api/runs/{run['id']}")[1]["status"] in ("queued", "running"):
-                time.sleep(0.1)
+            run = self.finished_run(s, cfg)
             st, r = s.get(f"/api/runs/{run['id']}/frf?input=xd&output=x&from=0.5")
             self.assertEqual(st, 200, r)
             for k in ("f", "mag_db", "phase_deg", "coherence"):
@@ -183,6 +187,26 @@ class FrfTest(unittest.TestCase):
             st, e = s.get(f"/api/runs/{run['id']}/frf?segment=100")
             self.assertEqual((st, e.get("field")), (400, "segment"))
             self.assertEqual(s.get("/api/runs/999/frf")[0], 404)
+
+    def test_a_chirp_is_analysed_with_segments_its_sweep_fills(self):
+        # 2-60 Hz in 5 s at 5 kHz: 11.6 Hz/s, so the automatic segment is 1024 samples (0.2 s, where
+        # the sweep moves less than one 4.9 Hz bin); a quarter of the record (4096) would give each
+        # bin one to three averages and no valid bin.
+        with harness.Server(workers=1) as s:
+            cfg = {"duration": 5.0, "settle": 0.5, "dt": 0.0002, "controller": {"type": "pid_dob", "params": {}},
+                   "reference": {"type": "chirp", "amplitude": 1, "offset": 5, "f0": 2, "f1": 60, "sweep_time": 5}}
+            run = self.finished_run(s, cfg)
+            st, r = s.get(f"/api/runs/{run['id']}/frf")
+            self.assertEqual(st, 200, r)
+            self.assertEqual(r["segment"], 1024)
+            band = [i for i, f in enumerate(r["f"]) if 2 + 2 * 4.9 <= f <= 60 - 2 * 4.9]
+            self.assertGreaterEqual(len(band), 8)
+            for i in band:
+                self.assertGreaterEqual(r["averages"][i], 4, r["f"][i])
+                self.assertTrue(r["valid"][i], r["f"][i])
+            st, wide = s.get(f"/api/runs/{run['id']}/frf?segment=4096")
+            self.assertEqual((st, wide["segment"]), (200, 4096), "an explicit segment is kept")
+            self.assertFalse(any(v and 2 < f < 60 for f, v in zip(wide["f"], wide["valid"])), "one sweep in 4096-sample segments")
 
 
 if __name__ == "__main__":
