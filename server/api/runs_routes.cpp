@@ -280,6 +280,12 @@ void add_run_routes(Routes& r, const Deps& d) {
         "u_rms": {"type": "number", "nullable": true},
         "du_max": {"type": "number", "nullable": true},
         "stroke": {"type": "number", "nullable": true},
+        "e_rms_true": {"type": "number", "nullable": true, "description": "um, RMS of x_true - xd over the same window (simulation only)"},
+        "e_max_true": {"type": "number", "nullable": true},
+        "e_rl_true": {"type": "number", "nullable": true},
+        "e_max_run": {"type": "number", "nullable": true, "description": "um, largest |e| over the whole run after the settle"},
+        "e_rms_transient": {"type": "number", "nullable": true, "description": "um, RMS of e over the first 0.2 s after the settle"},
+        "settling_time": {"type": "number", "nullable": true, "description": "s, after which |e| stays under 2 x the window's e_max"},
         "samples": {"type": "integer"},
         "diagnostics": {"$ref": "#/components/schemas/Diagnostics"}
       }

@@ -303,6 +303,8 @@ void add_suite_routes(Routes& r, const Deps& d) {
                   "type": "object",
                   "properties": {
                     "controller": {"type": "string"},
+                    "feedforward": {"type": "boolean", "description": "a baseline run with its model-inverse feedforward"},
+                    "label": {"type": "string", "description": "the table column (controller, +ff)"},
                     "scenario": {"type": "string"},
                     "gains": {"type": "string"},
                     "variant": {
@@ -321,6 +323,9 @@ void add_suite_routes(Routes& r, const Deps& d) {
                     },
                     "status": {"type": "string"},
                     "metrics": {"type": "object"},
+                    "diagnostics": {"$ref": "#/components/schemas/Diagnostics"},
+                    "saturated": {"type": "boolean", "description": "more than 1 % of the window at a DAC rail: marked, never best"},
+                    "margins": {"$ref": "#/components/schemas/LoopMargins"},
                     "finals": {"type": "object"},
                     "paper": {"type": "object"},
                     "run_id": {"type": "integer"}
@@ -335,6 +340,7 @@ void add_suite_routes(Routes& r, const Deps& d) {
                     "id": {"type": "string"},
                     "text": {"type": "string"},
                     "gains": {"type": "string"},
+                    "variant": {"type": "string", "description": "the stage the claim is judged on"},
                     "holds": {"type": "boolean"},
                     "evidence": {"type": "string"},
                     "origin": {

@@ -202,6 +202,10 @@ void add_tune_routes(Routes& r, const Deps& d) {
           "description": "the best gains {name: value} (complete schema) once ended",
           "nullable": true
         },
+        "margins": {"type": "object", "nullable": true, "description": "the best gains' measured loop margins (ms_db ...)"},
+        "max_ms_db": {"type": "number", "nullable": true, "description": "the Ms limit the search kept (dB; null: none)"},
+        "objective": {"type": "object", "properties": {"step_emax_weight": {"type": "number"}}},
+        "fixed": {"type": "object", "additionalProperties": {"type": "number"}},
         "error": {"type": "string", "nullable": true},
         "elapsed_s": {"type": "number"},
         "eta_s": {"type": "number"},
@@ -246,6 +250,26 @@ void add_tune_routes(Routes& r, const Deps& d) {
                 "minLength": 1,
                 "maxLength": 80,
                 "description": "gain preset name (letters, digits, space, _ . + -); default \"CONTROLLER tuned\"; an existing preset of that name is replaced"
+              },
+              "max_ms_db": {
+                "type": "number",
+                "minimum": 0,
+                "maximum": 100,
+                "nullable": true,
+                "default": 6,
+                "description": "peak sensitivity limit (dB) each candidate must meet (measured by a probe); null: no limit"
+              },
+              "objective": {
+                "type": "object",
+                "additionalProperties": false,
+                "properties": {
+                  "step_emax_weight": {"type": "number", "minimum": 0, "maximum": 100, "description": "weight of the step's e_max in the objective"}
+                }
+              },
+              "fixed": {
+                "type": "object",
+                "additionalProperties": {"type": "number"},
+                "description": "parameters held at a value and not searched (e.g. {\"feedforward\": 1})"
               }
             }
           })json"))
@@ -286,7 +310,8 @@ void add_tune_routes(Routes& r, const Deps& d) {
                   "scenarios": {"type": "array", "items": {"type": "object"}},
                   "default_scenarios": {"type": "array", "items": {"type": "string"}},
                   "stages": {"type": "array", "items": {"type": "object"}},
-                  "default_stage": {"type": "string"}
+                  "default_stage": {"type": "string"},
+                  "default_max_ms_db": {"type": "number"}
                 }
               }
             }
