@@ -174,17 +174,17 @@ std::string_view job_stage(std::string_view variant, std::string_view home) noex
 
 std::vector<SuiteWindow> suite_windows(std::string_view scenario) {
   if (scenario.rfind("ident_", 0) == 0)
-    return {{"last_second", "last second, " + seconds(kIdentDuration - 1.0, kIdentDuration), kIdentDuration - 1.0,
+    return {{std::string(kLastSecondWindow), "last second, " + seconds(kIdentDuration - 1.0, kIdentDuration), kIdentDuration - 1.0,
              kIdentDuration}};
   if (scenario == kLoopProbeId) {
     const auto c = loop_probe_config();
-    return {{"probe", "loop probe, " + seconds(c.metrics.from, c.metrics.to), c.metrics.from, c.metrics.to}};
+    return {{std::string(kProbeWindow), "loop probe, " + seconds(c.metrics.from, c.metrics.to), c.metrics.from, c.metrics.to}};
   }
   const auto sc = find_paper_scenario(scenario);
   if (!sc) return {};
   const ExperimentConfig& c = sc->config;
   const double to = std::isfinite(c.metrics.to) ? c.metrics.to : c.duration;
-  if (c.disturbances.empty()) return {{"steady", "steady, " + seconds(c.metrics.from, to), c.metrics.from, to}};
+  if (c.disturbances.empty()) return {{std::string(kSteadyWindow), "steady, " + seconds(c.metrics.from, to), c.metrics.from, to}};
   const double step = c.disturbances.front().time;
   return {{std::string(kWholeWindow), "whole run, " + seconds(c.metrics.from, to), c.metrics.from, to},
           {std::string(kAfterStepWindow), "after the step, " + seconds(step, to), step, to}};

@@ -9,6 +9,7 @@
 //   std::vector<SuiteJobResult> results;            // same order as jobs
 //   for (auto& j : jobs) results.push_back(run_suite_job(j));   // or in parallel, any order
 //   SuiteReport report = evaluate_paper_suite(jobs, results);
+#include <array>
 #include <functional>
 #include <optional>
 #include <span>
@@ -111,12 +112,18 @@ SuiteJobResult summarize_suite_job(const SuiteJob& job, const Experiment& exp);
 /// metrics.to); the hybrid test adds the window after its input step, the paper's reading of
 /// "the maximum transient errors" after the disturbance (Section 6.2.3).
 struct SuiteWindow {
-  std::string id;     ///< "steady" (sines), "whole" and "after_step" (hybrid), "last_second" (identification)
+  std::string id;     ///< one of kSuiteWindowIds
   std::string label;  ///< e.g. "after the step, 2.5-5 s"
   double from = 0.0, to = 0.0;
 };
-inline constexpr std::string_view kWholeWindow = "whole";
-inline constexpr std::string_view kAfterStepWindow = "after_step";
+inline constexpr std::string_view kSteadyWindow = "steady";          // sines
+inline constexpr std::string_view kWholeWindow = "whole";            // hybrid, whole run
+inline constexpr std::string_view kAfterStepWindow = "after_step";   // hybrid, after the input step
+inline constexpr std::string_view kLastSecondWindow = "last_second"; // identification
+inline constexpr std::string_view kProbeWindow = "probe";            // loop probe
+/// Every window id a suite row can carry (the API document's enum is built from this list).
+inline constexpr std::array<std::string_view, 5> kSuiteWindowIds = {kSteadyWindow, kWholeWindow, kAfterStepWindow,
+                                                                    kLastSecondWindow, kProbeWindow};
 /// The windows of a job's rows, from its scenario id alone (so the server, which rebuilds jobs
 /// from stored descriptors, reports the same rows as the CLI). Empty for an unknown scenario.
 std::vector<SuiteWindow> suite_windows(std::string_view scenario);

@@ -19,6 +19,14 @@ using http::Response;
 
 namespace {
 
+// The suite answer's row windows: their ids come from the one list the suite itself uses.
+Json with_window_ids(Json suite) {
+  auto& ids = suite["properties"]["rows"]["items"]["properties"]["window"]["properties"]["id"]["enum"];
+  ids = Json::array();
+  for (const auto id : kSuiteWindowIds) ids.push_back(std::string(id));
+  return suite;
+}
+
 double number_or_nan(const Json& j, const char* key) {
   auto it = j.find(key);
   return it != j.end() && it->is_number() ? it->get<double>() : NAN;
@@ -281,7 +289,7 @@ void add_suite_routes(Routes& r, const Deps& d) {
         sync([&d](const Request&, const http::PathParams&) { return list_suites(d); }));
   r.add(Operation("GET", "/api/suites/{id}", "getSuite", "suite progress, then Table 2 rows and the claims' verdicts")
           .path_param("id", schema(R"({"type": "integer", "minimum": 1})"), "suite id")
-          .returns(200, "suite", schema(R"json({
+          .returns(200, "suite", with_window_ids(schema(R"json({
             "type": "object",
             "properties": {
               "id": {"type": "integer"},
@@ -315,7 +323,7 @@ void add_suite_routes(Routes& r, const Deps& d) {
                     "window": {
                       "type": "object",
                       "properties": {
-                        "id": {"type": "string", "enum": ["steady", "whole", "after_step", "last_second"]},
+                        "id": {"type": "string", "description": "the window"},
                         "label": {"type": "string"},
                         "from": {"type": "number"},
                         "to": {"type": "number"}
@@ -371,7 +379,7 @@ void add_suite_routes(Routes& r, const Deps& d) {
                 "description": "per tuned gain set and controller, how its preset was searched: {\"<gain set>\": {\"<type>\": {\"stage\", \"budget\", \"seed\", \"cost\", \"paper_cost\", \"tuned\", \"convergence\": {\"rule\", \"budget_per_dim\", \"dims\", \"budget\", \"stage\", \"late_share\", \"best_seed\", \"spread\", \"worst_late_improvement\", \"seeds\": [{\"seed\", \"cost\", \"paper_cost\", \"evaluations\", \"late_improvement\", \"steps\": [[evaluation, best]]}]}}}} (the presets the server embedded when the suite was evaluated)"
               }
             }
-          })json"))
+          })json")))
           .fails(404),
         sync([&d](const Request&, const http::PathParams& p) { return get_suite(d, parse_id(p.at("id"), "suite")); }));
   r.add(Operation("DELETE", "/api/suites/{id}", "deleteSuite",

@@ -189,6 +189,15 @@ void add_system_routes(Routes& r, const Deps& d) {
               "metrics": {"type": "array", "items": {"$ref": "#/components/schemas/FieldSpec"}},
               "limits": {"type": "array", "items": {"$ref": "#/components/schemas/FieldSpec"}},
               "backend": {"type": "array", "items": {"$ref": "#/components/schemas/FieldSpec"}},
+              "excitation": {
+                "type": "object",
+                "description": "the loop probe (experiment field excitation): where it may be added, the noise signal's fields, the most tones of a multisine probe",
+                "properties": {
+                  "at": {"type": "array", "items": {"type": "string"}, "description": "the probe points (u: plant input, V; y: plant output, um)"},
+                  "noise": {"type": "array", "items": {"$ref": "#/components/schemas/FieldSpec"}},
+                  "max_tones": {"type": "integer"}
+                }
+              },
               "default_controller": {"type": "string"},
               "default_experiment": {"$ref": "#/components/schemas/Experiment"},
               "channels": {"type": "array", "items": {"$ref": "#/components/schemas/SignalSpec"}},
