@@ -281,7 +281,7 @@ class RunStore {
     std::string trace_encoding = "zstd-forms-4k";
     /// Re-simulates runs for the channels they did not store (ChannelPlan::kRegenerate); without
     /// one (and without set_regenerator), reading such a channel throws TraceNotRegenerable.
-    Regenerator regenerate;
+    Regenerator regenerate = {};
     /// param and warning events stored per run; beyond, they are counted in events_dropped
     /// (status and stop events are always stored).
     std::int64_t max_events = 1000;

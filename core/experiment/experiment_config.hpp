@@ -8,6 +8,7 @@
 
 #include "backend/backend_config.hpp"
 #include "plant/pea_stage.hpp"
+#include "signal/excitation.hpp"
 #include "signal/reference.hpp"
 
 namespace pealab {
@@ -71,6 +72,9 @@ struct ExperimentConfig {
   DivergenceLimits limits;
   RealtimeConfig realtime;
   RecordSet record = RecordSet::kIo;  ///< what a stored run keeps (no effect on the run itself)
+  /// A loop probe at the plant input or output (none by default): recorded as channel `exc`,
+  /// analysed by experiment/probe (S, T, PS/KS and margins).
+  ExcitationConfig excitation;
 
   /// Number of settle samples and of samples after t = 0.
   std::int64_t settle_steps() const noexcept { return std::llround(settle / dt); }

@@ -7,7 +7,13 @@
 // Objective: the mean over the paper's four sine scenarios (steady windows) of
 //   log10(e_rms / 1 um) + 2 * (share of the window the DAC is saturated)
 //     + max(0, log10(du_max / 0.1 V))   (chattering: largest input jump between samples),
-// a diverged run costing 4 (as if e_rms were 10 mm).
+// a diverged run costing 4 (as if e_rms were 10 mm). Optionally weighted with the hybrid test's
+// e_max after the input step (TuningTarget::step_emax_weight w: the weighted mean with weight w
+// for log10(e_max / 1 um) + 2 * saturated share over 2.5-5 s).
+// Robustness: each candidate's loop is measured by the probe run of experiment/loop_probe; a
+// peak sensitivity Ms above TuningTarget::max_ms_db (default 6 dB, Ms <= 2) makes it infeasible:
+// its cost is 4 + min(1, (Ms - limit)/10 dB), above every feasible candidate that does not
+// diverge, and lower the closer it is to the limit (the search finds its way back).
 // Method: random search over the controller's tuning space (log-uniform where the range spans
 // decades) with the Table 1 point as candidate 0, for half the budget; then Nelder-Mead in the
 // normalised box from the best point (restarted with a smaller simplex when it collapses) for
@@ -30,15 +36,36 @@ namespace pealab {
 /// the identified values; empty for open_loop or unknown types).
 std::span<const TuneDim> tuning_space(std::string_view type) noexcept;
 
+/// The scenario tag of tuning's step run (the hybrid test over its after-the-step window).
+inline constexpr std::string_view kStepRunId = "hybrid_2+5hz_after_step";
+
+/// The default robustness limit: Ms <= 2 (6 dB), a common limit (e.g. systune's margin goals).
+inline constexpr double kDefaultMaxMsDb = 6.0;
+
 /// What candidates are costed on: paper scenario ids (empty = the four sines) on a named stage
-/// variant (experiment/stage_variants.hpp).
+/// variant (experiment/stage_variants.hpp), under the Ms limit, with the step's weight.
 struct TuningTarget {
   std::vector<std::string> scenarios;
   std::string stage = "nominal";
+  /// Parameters held at a value and left out of the search (e.g. {"feedforward", 0}: the paper's
+  /// one-degree-of-freedom PID+DOB).
+  std::vector<std::pair<std::string, double>> fixed;
+  /// dB: a candidate whose measured Ms exceeds it is infeasible; +inf: no probe run, no limit.
+  double max_ms_db = kDefaultMaxMsDb;
+  /// Weight of the hybrid test's e_max after the step beside the scenarios (each weight 1).
+  double step_emax_weight = 0.0;
 };
 
-/// The objective's runs for one candidate: the target's scenarios with `params`. Throws
-/// std::invalid_argument naming an unknown scenario id or stage variant.
+/// The dimensions a search over `target` moves: the type's tuning space without the fixed ones.
+std::vector<TuneDim> searched_dims(std::string_view type, const TuningTarget& target = {});
+/// The point the search starts from and every candidate's unsearched values: the schema defaults
+/// (Table 1) with the target's fixed values. Throws std::invalid_argument naming an unknown
+/// parameter or a value out of its schema range.
+std::vector<double> base_params(std::string_view type, const TuningTarget& target = {});
+
+/// The objective's runs for one candidate: the target's scenarios with `params`, then the step
+/// run (when weighted; its metrics window is the one after the step) and the loop probe (when
+/// limited). Throws std::invalid_argument naming an unknown scenario id or stage variant.
 std::vector<ExperimentConfig> tuning_runs(std::string_view type, std::span<const double> params,
                                           const TuningTarget& target = {});
 /// The objective's terms of one run beyond its metrics, fed sample by sample in the step loop (so
@@ -62,31 +89,44 @@ class ObjectiveTerms final : public SampleObserver {
   std::size_t samples_ = 0, saturated_ = 0;
 };
 
-/// Cost of one finished run (see the objective above) from its metrics and its terms.
+/// Cost of one finished scenario run (see the objective above) from its metrics and its terms.
 double run_cost(const Experiment& exp, const ObjectiveTerms& terms) noexcept;
 /// The same for a traced run, its terms read from the trace (the same numbers bit for bit).
 double run_cost(const Experiment& exp) noexcept;
 
+/// What one finished run of tuning_runs() contributes to its candidate's cost.
+struct RunScore {
+  enum class Role { kScenario, kStep, kProbe } role = Role::kScenario;
+  double cost = 0.0;     ///< kScenario: run_cost; kStep: log10(e_max after the step) + 2 saturated share
+  double ms_db = NAN;    ///< kProbe: the measured Ms (+inf when the probe run failed)
+};
+/// The score of a finished run of tuning_runs() (its role from its scenario tag), its terms
+/// accumulated in the step loop (a metrics-only run) ...
+RunScore score_run(const Experiment& exp, const ObjectiveTerms& terms);
+/// ... or read from its trace (the same score bit for bit).
+RunScore score_run(const Experiment& exp);
+/// A candidate's cost from the scores of its runs (any order of roles; same order, same result).
+double candidate_cost(std::span<const RunScore> scores, const TuningTarget& target);
 /// Throws std::runtime_error with the controller's own message when a tuning run's controller
 /// faulted (a plugin that threw): such a candidate has no cost, and the search stops saying why
 /// instead of scoring a divergence.
 void throw_if_faulted(Experiment& exp);
 
-/// The objective in parts a caller can extend (e.g. a robustness constraint): the cost of one
-/// finished run, and a penalty of the candidate as a whole, added to the mean of its run costs.
+/// The objective in parts a caller can extend: the cost of one finished scenario run (the step
+/// and probe runs keep their own), and a penalty of the candidate as a whole, added to its cost.
 struct TuningObjective {
-  /// Cost of one finished run; empty: run_cost.
+  /// Cost of one finished scenario run; empty: run_cost.
   std::function<double(const Experiment&, const ObjectiveTerms&)> run;
   /// Extra cost of a candidate (type, full params in schema order, target); empty: none.
   std::function<double(std::string_view, std::span<const double>, const TuningTarget&)> penalty;
 };
 
-/// Builds and runs one of the objective's runs metrics-only and returns its cost.
-double evaluate_run(const ExperimentConfig& cfg, const TuningObjective& objective = {});
-/// A candidate's objective from its run costs (summed in run order, so the value does not
+/// Builds and runs one of the objective's runs metrics-only and returns its score.
+RunScore evaluate_run(const ExperimentConfig& cfg, const TuningObjective& objective = {});
+/// A candidate's objective from its run scores (combined in run order, so the value does not
 /// depend on which thread ran which run) and its penalty.
-double candidate_cost(std::span<const double> run_costs, std::string_view type, std::span<const double> params,
-                      const TuningTarget& target, const TuningObjective& objective = {});
+double candidate_cost(std::span<const RunScore> scores, std::string_view type, std::span<const double> params,
+                      const TuningTarget& target, const TuningObjective& objective);
 /// Runs the objective sequentially (reference evaluator): candidate_cost over tuning_runs.
 double tuning_cost(std::string_view type, std::span<const double> params, const TuningTarget& target = {},
                    const TuningObjective& objective = {});
@@ -116,10 +156,11 @@ struct TuneProgress {
 /// Called after every batch (on the caller's thread); returning false stops the search early.
 using TuneObserver = std::function<bool(const TuneProgress&)>;
 
-/// Searches `type`'s tuning space with `budget` evaluations from `seed`.
+/// Searches `type`'s tuning space (without the target's fixed parameters) with `budget`
+/// evaluations from `seed`; every candidate holds the target's fixed values.
 /// Throws std::invalid_argument for a type without a tuning space or a budget below 2.
 TuneResult tune(std::string_view type, int budget, std::uint64_t seed, const BatchCost& cost,
-                const TuneObserver& observe = {});
+                const TuneObserver& observe = {}, const TuningTarget& target = {});
 
 // ---- Fair budgets and the convergence report -------------------------------------------------
 //
@@ -129,8 +170,8 @@ TuneResult tune(std::string_view type, int budget, std::uint64_t seed, const Bat
 // and the random phase the same number of samples per dimension; an equal total budget would
 // search 13 dimensions with 2.6x fewer evaluations per dimension than 5.
 
-/// budget = per_dim x (tuned dimensions of `type`); 0 for a type without a tuning space.
-int fair_budget(std::string_view type, int per_dim) noexcept;
+/// budget = per_dim x (dimensions searched for `target`); 0 for a type without a tuning space.
+int fair_budget(std::string_view type, int per_dim, const TuningTarget& target = {});
 
 /// One seed's search, summarised: the best-so-far curve as its steps (exact: the curve is a
 /// non-increasing step function, so it is the list of evaluations where it improved, plus the

@@ -33,7 +33,7 @@ Setpoint Reference::eval(double t) const noexcept {
       Setpoint s{c.offset, 0.0, 0.0};
       for (const Tone& tone : c.tones) {
         const double w = kTwoPi * tone.frequency;
-        const double cs = std::cos(w * t), sn = std::sin(w * t);
+        const double cs = std::cos(w * t + tone.phase), sn = std::sin(w * t + tone.phase);
         s.xd -= tone.amplitude * cs;
         s.xd_dot += tone.amplitude * w * sn;
         s.xd_ddot += tone.amplitude * w * w * cs;
@@ -89,13 +89,13 @@ Setpoint Reference::eval(double t) const noexcept {
 ReferenceSampler::ReferenceSampler(const Reference& ref, double dt) : dt_(dt) {
   using T = ReferenceConfig::Type;
   const auto& c = ref.config();
-  const auto add = [&](double amplitude, double frequency) {
+  const auto add = [&](double amplitude, double frequency, double phase) {
     const double w = kTwoPi * frequency;
-    rotors_.push_back({amplitude, w, std::cos(w * dt), std::sin(w * dt)});
+    rotors_.push_back({amplitude, w, phase, std::cos(w * dt), std::sin(w * dt)});
   };
-  if (c.type == T::kSine) add(c.amplitude, c.frequency);
+  if (c.type == T::kSine) add(c.amplitude, c.frequency, 0.0);
   if (c.type == T::kMultisine)
-    for (const Tone& tone : c.tones) add(tone.amplitude, tone.frequency);
+    for (const Tone& tone : c.tones) add(tone.amplitude, tone.frequency, tone.phase);
   rotates_ = !rotors_.empty() && dt > 0.0;
   offset_ = c.offset;
 }
@@ -103,8 +103,8 @@ ReferenceSampler::ReferenceSampler(const Reference& ref, double dt) : dt_(dt) {
 void ReferenceSampler::anchor(std::int64_t k) noexcept {
   const double t = static_cast<double>(k) * dt_;  // the loop's t_k
   for (Rotor& r : rotors_) {
-    r.c = std::cos(r.w * t);
-    r.s = std::sin(r.w * t);
+    r.c = std::cos(r.w * t + r.phase);  // as Reference::eval (+ 0.0 is exact for a sine)
+    r.s = std::sin(r.w * t + r.phase);
   }
 }
 
@@ -120,7 +120,7 @@ Setpoint ReferenceSampler::at(const Reference& ref, std::int64_t k) noexcept {
     }
   }
   next_ = k + 1;
-  // As Reference::eval: offset - sum A cos(w t), derivatives term by term.
+  // As Reference::eval: offset - sum A cos(w t + phase), derivatives term by term.
   Setpoint s{offset_, 0.0, 0.0};
   for (const Rotor& r : rotors_) {
     s.xd -= r.amplitude * r.c;

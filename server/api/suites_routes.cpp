@@ -19,6 +19,14 @@ using http::Response;
 
 namespace {
 
+// The suite answer's row windows: their ids come from the one list the suite itself uses.
+Json with_window_ids(Json suite) {
+  auto& ids = suite["properties"]["rows"]["items"]["properties"]["window"]["properties"]["id"]["enum"];
+  ids = Json::array();
+  for (const auto id : kSuiteWindowIds) ids.push_back(std::string(id));
+  return suite;
+}
+
 double number_or_nan(const Json& j, const char* key) {
   auto it = j.find(key);
   return it != j.end() && it->is_number() ? it->get<double>() : NAN;
@@ -40,6 +48,12 @@ SuiteJobResult stored_result(const db::RunRow& row) {
       r.metrics.u_rms = number_or_nan(m, "u_rms");
       r.metrics.du_max = number_or_nan(m, "du_max");
       r.metrics.stroke = number_or_nan(m, "stroke");
+      r.metrics.e_rms_true = number_or_nan(m, "e_rms_true");
+      r.metrics.e_max_true = number_or_nan(m, "e_max_true");
+      r.metrics.e_rl_true = number_or_nan(m, "e_rl_true");
+      r.metrics.e_max_run = number_or_nan(m, "e_max_run");
+      r.metrics.e_rms_transient = number_or_nan(m, "e_rms_transient");
+      r.metrics.settling_time = number_or_nan(m, "settling_time");
       r.metrics.samples = m.value("samples", std::size_t{0});
     }
   }
@@ -77,10 +91,10 @@ Response create_suite(const Deps& d, const Request& req) {
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     const SuiteJob& job = jobs[i];
     ExperimentConfig cfg = job.config;
-    cfg.name = "paper suite: " + job.controller + " " + job.scenario + " (" + to_string(job.gains) +
+    cfg.name = "paper suite: " + job.controller + (job.feedforward ? "+ff" : "") + " " + job.scenario + " (" + to_string(job.gains) +
                (job.variant == kNominal ? "" : ", " + job.variant) + ")";
-    Json descriptor = {{"index", i}, {"controller", job.controller}, {"scenario", job.scenario},
-                       {"gains", to_string(job.gains)}, {"variant", job.variant}};
+    Json descriptor = {{"index", i}, {"controller", job.controller}, {"feedforward", job.feedforward},
+                       {"scenario", job.scenario}, {"gains", to_string(job.gains)}, {"variant", job.variant}};
     // The finals the claims need, computed by the worker from the finished experiment.
     runs::Summarizer summarize = [job](const Experiment& exp) {
       Json finals = Json::object();
@@ -146,6 +160,7 @@ Json evaluate(const Json& descriptors, const std::vector<db::RunRow>& rows) {
     job.controller = d.value("controller", "");
     job.scenario = d.value("scenario", "");
     job.gains = parse_gains(d.value("gains", "paper")).value_or(Gains::kPaper);
+    job.feedforward = d.value("feedforward", false);
     job.variant = d.value("variant", std::string(kNominal));
     jobs.push_back(std::move(job));
     results.push_back(stored_result(rows[i]));
@@ -274,7 +289,7 @@ void add_suite_routes(Routes& r, const Deps& d) {
         sync([&d](const Request&, const http::PathParams&) { return list_suites(d); }));
   r.add(Operation("GET", "/api/suites/{id}", "getSuite", "suite progress, then Table 2 rows and the claims' verdicts")
           .path_param("id", schema(R"({"type": "integer", "minimum": 1})"), "suite id")
-          .returns(200, "suite", schema(R"json({
+          .returns(200, "suite", with_window_ids(schema(R"json({
             "type": "object",
             "properties": {
               "id": {"type": "integer"},
@@ -296,6 +311,8 @@ void add_suite_routes(Routes& r, const Deps& d) {
                   "type": "object",
                   "properties": {
                     "controller": {"type": "string"},
+                    "feedforward": {"type": "boolean", "description": "a baseline run with its model-inverse feedforward"},
+                    "label": {"type": "string", "description": "the table column (controller, +ff)"},
                     "scenario": {"type": "string"},
                     "gains": {"type": "string"},
                     "variant": {
@@ -306,7 +323,7 @@ void add_suite_routes(Routes& r, const Deps& d) {
                     "window": {
                       "type": "object",
                       "properties": {
-                        "id": {"type": "string", "enum": ["steady", "whole", "after_step", "last_second"]},
+                        "id": {"type": "string", "description": "the window"},
                         "label": {"type": "string"},
                         "from": {"type": "number"},
                         "to": {"type": "number"}
@@ -314,6 +331,9 @@ void add_suite_routes(Routes& r, const Deps& d) {
                     },
                     "status": {"type": "string"},
                     "metrics": {"type": "object"},
+                    "diagnostics": {"$ref": "#/components/schemas/Diagnostics"},
+                    "saturated": {"type": "boolean", "description": "more than 1 % of the window at a DAC rail: marked, never best"},
+                    "margins": {"$ref": "#/components/schemas/LoopMargins"},
                     "finals": {"type": "object"},
                     "paper": {"type": "object"},
                     "run_id": {"type": "integer"}
@@ -328,6 +348,7 @@ void add_suite_routes(Routes& r, const Deps& d) {
                     "id": {"type": "string"},
                     "text": {"type": "string"},
                     "gains": {"type": "string"},
+                    "variant": {"type": "string", "description": "the stage the claim is judged on"},
                     "holds": {"type": "boolean"},
                     "evidence": {"type": "string"},
                     "origin": {
@@ -358,7 +379,7 @@ void add_suite_routes(Routes& r, const Deps& d) {
                 "description": "per tuned gain set and controller, how its preset was searched: {\"<gain set>\": {\"<type>\": {\"stage\", \"budget\", \"seed\", \"cost\", \"paper_cost\", \"tuned\", \"convergence\": {\"rule\", \"budget_per_dim\", \"dims\", \"budget\", \"stage\", \"late_share\", \"best_seed\", \"spread\", \"worst_late_improvement\", \"seeds\": [{\"seed\", \"cost\", \"paper_cost\", \"evaluations\", \"late_improvement\", \"steps\": [[evaluation, best]]}]}}}} (the presets the server embedded when the suite was evaluated)"
               }
             }
-          })json"))
+          })json")))
           .fails(404),
         sync([&d](const Request&, const http::PathParams& p) { return get_suite(d, parse_id(p.at("id"), "suite")); }));
   r.add(Operation("DELETE", "/api/suites/{id}", "deleteSuite",

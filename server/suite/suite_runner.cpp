@@ -1,6 +1,7 @@
 #include "suite/suite_runner.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <exception>
 #include <mutex>
 #include <numeric>
@@ -9,6 +10,7 @@
 #include <string>
 #include <thread>
 
+#include "experiment/loop_probe.hpp"
 #include "suite/parallel.hpp"
 
 namespace pealab::suite {
@@ -40,8 +42,8 @@ namespace {
 // to `threads` workers of its own. The costs depend only on the runs, never on who ran them.
 TuneResult tune_on(JobPool* pool, std::string_view type, int budget, std::uint64_t seed, unsigned threads,
                    const TuningTarget& target, const TuneObserver& observe, const TuningObjective& objective) {
-  if (const ControllerInfo* info = find_controller(type))  // a bad target throws before any run
-    tuning_runs(type, default_params(*info), target);
+  if (find_controller(type))  // a bad target throws before any run
+    tuning_runs(type, base_params(type, target), target);
   const std::string t(type);
   BatchCost cost = [&](const std::vector<std::vector<double>>& candidates) {
     std::vector<ExperimentConfig> runs;
@@ -50,23 +52,24 @@ TuneResult tune_on(JobPool* pool, std::string_view type, int budget, std::uint64
       for (auto& cfg : tuning_runs(t, candidates[c], target)) runs.push_back(std::move(cfg));
       first[c + 1] = runs.size();
     }
-    std::vector<double> run_costs(runs.size());
+    std::vector<RunScore> scores(runs.size());
     // Longest first (most samples), so the workers finish together; metrics-only runs.
     std::vector<std::size_t> order(runs.size());
     std::iota(order.begin(), order.end(), 0);
     std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
       return runs[a].total_steps() > runs[b].total_steps();
     });
-    const auto one = [&](std::size_t k) { run_costs[order[k]] = evaluate_run(runs[order[k]], objective); };
+    const auto one = [&](std::size_t k) { scores[order[k]] = evaluate_run(runs[order[k]], objective); };
     if (pool) pool->run(order.size(), one);
     else parallel_for(order.size(), worker_count(threads), one);
+    // Combined in run order: the same floating-point result whatever the thread count.
     std::vector<double> costs(candidates.size());
     for (std::size_t c = 0; c < candidates.size(); ++c)
-      costs[c] = candidate_cost(std::span<const double>(run_costs).subspan(first[c], first[c + 1] - first[c]), t,
+      costs[c] = candidate_cost(std::span<const RunScore>(scores).subspan(first[c], first[c + 1] - first[c]), t,
                                 candidates[c], target, objective);
     return costs;
   };
-  return tune(type, budget, seed, cost, observe);
+  return tune(type, budget, seed, cost, observe, target);
 }
 }  // namespace
 
@@ -91,7 +94,7 @@ MultiSeedTune tune_seeds(std::string_view type, int budget, std::span<const std:
   } else {
     // Every seed's search at once, their runs on one pool of `workers` threads: the cores stay
     // busy through the one-candidate steps of Nelder-Mead. Each search is the sequential one.
-    if (const ControllerInfo* info = find_controller(type)) tuning_runs(type, default_params(*info), target);
+    if (find_controller(type)) tuning_runs(type, base_params(type, target), target);
     JobPool pool(workers);
     std::mutex calls;  // observe and on_seed are called one at a time
     const TuneObserver serial = observe ? TuneObserver([&](const TuneProgress& p) {
@@ -118,12 +121,43 @@ MultiSeedTune tune_seeds(std::string_view type, int budget, std::span<const std:
     m.results = std::move(results);
   }
   m.report.budget_per_dim = budget_per_dim;
-  m.report.dims = static_cast<int>(tuning_space(type).size());
+  m.report.dims = static_cast<int>(searched_dims(type, target).size());
   m.report.budget = budget;
   m.report.stage = target.stage;
   for (std::size_t i = 0; i < m.results.size(); ++i) m.report.seeds.push_back(seed_convergence(seeds[i], m.results[i]));
   m.report.best = best_result(m.results);
   return m;
+}
+
+PresetEvaluation evaluate_preset(std::string_view type, std::span<const double> params, const TuningTarget& target,
+                                 unsigned threads) {
+  TuningTarget both = target;
+  both.step_emax_weight = 1.0;
+  if (!std::isfinite(both.max_ms_db)) both.max_ms_db = 1e9;  // measure the loop even without a limit
+  const auto runs = tuning_runs(type, params, both);
+  std::vector<RunScore> scores(runs.size());
+  std::vector<std::optional<ProbeAnalysis>> loops(runs.size());
+  run_longest_first(runs, threads, [&](std::size_t i) {
+    Experiment exp(runs[i]);
+    exp.run();
+    scores[i] = score_run(exp);
+    if (runs[i].scenario == kLoopProbeId && exp.status() == RunStatus::kCompleted) loops[i] = exp.loop_response();
+  });
+  PresetEvaluation e;
+  for (const auto& l : loops)
+    if (l) e.loop = l;
+  std::vector<RunScore> sines;
+  for (const auto& sc : scores)
+    if (sc.role != RunScore::Role::kStep && (sc.role != RunScore::Role::kProbe || std::isfinite(target.max_ms_db)))
+      sines.push_back(sc);
+  e.cost_sines = candidate_cost(sines, target);
+  TuningTarget with_step = target;
+  with_step.step_emax_weight = 1.0;
+  std::vector<RunScore> all;
+  for (const auto& sc : scores)
+    if (sc.role != RunScore::Role::kProbe || std::isfinite(target.max_ms_db)) all.push_back(sc);
+  e.cost_with_step = candidate_cost(all, with_step);
+  return e;
 }
 
 }  // namespace pealab::suite

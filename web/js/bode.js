@@ -101,7 +101,8 @@ export function frfPanel(run) {
     charts = bodeCharts(plots, [{ label: `run ${run.id}`, frf, band }], { syncKey: `frf-${run.id}` });
     const view = bodeView(frf, band);
     note.textContent = `Welch H1 estimate of ${input} → ${output}, ${frf.f.length} bins to ${fmt(frf.fs / 2, 4)} Hz. Shown: the ${ref.type}'s band ${bandText(band)} `
-      + `(${view.trustedBins} bins with coherence ≥ ${COHERENCE_MIN}); grey bins have low coherence or lie outside it and do not set the axes.`;
+      + `(${view.trustedBins} valid bins with coherence ≥ ${COHERENCE_MIN}); grey bins are not valid (no excitation, fewer than 4 averages), have low coherence or lie outside the band, and do not set the axes.`
+      + (Array.isArray(frf.warnings) && frf.warnings.length ? ` ⚠ ${frf.warnings.map((w) => w.message || w).join(' ')}` : '');
     panel.dataset.trusted = String(view.trustedBins);
   }
   sel.addEventListener('change', () => { draw().catch((e) => toast(e.message, 'error')); });
@@ -119,7 +120,7 @@ export async function bodeOverlay(box, runs, { label, color }) {
   const sel = pairSelect('compare-bode-pair');
   const plotsEl = h('div', { id: 'compare-bode-plots' });
   const missingEl = h('ul', { id: 'compare-bode-missing', class: 'small' });
-  box.append(h('h2', 'Frequency response ', h('span.muted.small', `Welch H1 estimate per run over each reference's band; bins with coherence < ${COHERENCE_MIN} left out`),
+  box.append(h('h2', 'Frequency response ', h('span.muted.small', `Welch H1 estimate per run over each reference's band; bins not valid (no excitation, < 4 averages) or with coherence < ${COHERENCE_MIN} left out`),
     h('span', { style: { flex: 1 } }), sel), plotsEl, missingEl);
   const charts = [];
   async function draw() {

@@ -31,7 +31,9 @@ struct Golden {
   std::int64_t steps;
 };
 
-// Recorded with commit 1c0cd89's step loop (merged with main), Release, PEALAB_FMA off.
+// Recorded with commit 1c0cd89's step loop (merged with main), Release, PEALAB_FMA off; PID+DOB's
+// and ASMC's re-recorded when they gained the u_ff channel (feedforward off by default: the digest
+// over their other channels was checked to be the recorded one, so no sample of those moved).
 constexpr Golden kGolden[] = {
 #include "step_loop_golden.inc"
 };
