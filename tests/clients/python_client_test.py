@@ -3,6 +3,7 @@ fresh venv that sees Debian's numpy, then driving a live `pealab serve` (real bi
 database, free port). Run by ctest with Debian's python3; the test re-runs itself in the venv."""
 import io
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -234,9 +235,40 @@ class ClientTest(unittest.TestCase):
         self.assertGreater(band.sum(), 3)
         self.assertGreater(np.median(frf["coherence"][band]), 0.9)
         self.assertLess(np.max(np.abs(frf["mag_db"][band])), 6)  # xd -> x tracks in the band
+        self.assertEqual(frf["valid"].dtype, np.bool_)
+        self.assertEqual(len(frf["valid"]), len(frf["f"]))
         with self.assertRaises(pealab.PealabError) as cm:
             self.lab.frf(run.id, input="nope")
         self.assertEqual(cm.exception.field, "input")
+
+    def test_loop_of_a_probed_run(self):
+        # The stage held at 5 um, a bin-synchronous multisine at u (0.2 s period, 5 Hz..1 kHz,
+        # Schroeder phases): GET /api/runs/{id}/loop as numpy arrays, its margins as numbers.
+        n = 200
+        tones = [{"amplitude": 0.02 * math.sqrt(2 / n), "frequency": 5.0 * k,
+                  "phase": math.fmod(-math.pi * k * (k - 1) / n, 2 * math.pi)} for k in range(1, n + 1)]
+        held = dict(SMALL, duration=1.4, settle=0.3, reference={"type": "step", "initial": 5, "final": 5, "time": 0},
+                    metrics={"from": 0.2, "to": 1.4},
+                    excitation={"at": "u", "signal": {"type": "multisine", "period": 0.2, "tones": tones}})
+        run = self.lab.run(held, progress=False)
+        loop = self.lab.loop(run.id)
+        self.assertEqual(loop["at"], "u")
+        for name in ("S", "T"):
+            f = loop[name]["f"]
+            self.assertIsInstance(f, np.ndarray)
+            for k in ("mag_db", "phase_deg", "coherence", "valid"):
+                self.assertEqual(len(loop[name][k]), len(f), f"{name}.{k}")
+            self.assertGreater(int(np.sum(loop[name]["valid"])), 50, f"{name}: the tones' bins are valid")
+        ms = loop["margins"]["ms_db"]
+        self.assertTrue(math.isfinite(ms) and ms > 0, ms)
+        # Ms is the peak of |S| over the valid bins, as the answer reports it.
+        valid = loop["S"]["valid"]
+        self.assertEqual(valid.dtype, np.bool_)
+        self.assertAlmostEqual(float(np.max(loop["S"]["mag_db"][valid])), ms, delta=0.05)
+        plain = self.lab.run(SMALL, progress=False)
+        with self.assertRaises(pealab.PealabError) as cm:
+            self.lab.loop(plain.id)
+        self.assertIn("no probe", cm.exception.message)
 
     def test_study_with_progress(self):
         spec = {"name": "client study", "base": SMALL, "grid": {"reference.frequency": [1, 2, 5]}, "keep_traces": 0}

@@ -4,6 +4,8 @@ import os
 import time
 import urllib.parse
 
+import numpy as np
+
 from ._http import Transport
 from .data import ENDED, Comparison, Record, Run, RunList, Study, Trace, arrays
 from .errors import PealabError
@@ -210,11 +212,12 @@ class Lab:
 
     def frf(self, run_id, input=None, output=None, **options):
         """The run's frequency response (GET /api/runs/{id}/frf): f, mag_db, phase_deg,
-        coherence as numpy arrays. options: from_ (s), segment, f_max (Hz)."""
+        coherence, averages as numpy arrays, valid as a boolean array. options: from_ (s), segment,
+        f_max (Hz)."""
         query = {"input": input, "output": output}
         query.update(_frf_options(options))
         answer = self.http.json("GET", f"/api/runs/{int(run_id)}/frf", query=query)
-        return arrays(answer, [k for k, v in answer.items() if isinstance(v, list)])
+        return _arrays_deep(answer)
 
     def loop(self, run_id, **options):
         """The run's loop functions (GET /api/runs/{id}/loop); every number list as a numpy array."""
@@ -311,9 +314,12 @@ def _frf_options(options):
 
 
 def _arrays_deep(obj):
-    """Number lists (nulls allowed) as numpy arrays, everywhere in a JSON answer."""
+    """Number lists (nulls allowed) as numpy arrays, and flag lists (an FRF's per-bin "valid")
+    as boolean arrays, everywhere in a JSON answer."""
     if isinstance(obj, dict):
         return Record({k: _arrays_deep(v) for k, v in obj.items()})
+    if isinstance(obj, list) and obj and all(isinstance(v, bool) for v in obj):
+        return np.array(obj, dtype=bool)
     if isinstance(obj, list) and obj and all(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in obj):
         return arrays({"v": obj}, ["v"])["v"]
     if isinstance(obj, list):
