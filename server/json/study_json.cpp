@@ -109,7 +109,10 @@ void set_path(json& doc, const std::string& path, const json& value, const std::
         throw ConfigError(field, "cannot follow '" + path + "': the base experiment has no '" + walked + "[" +
                                      std::to_string(s.index) + "]'");
       cur = &(*cur)[static_cast<std::size_t>(s.index)];
-      walked += "[" + std::to_string(s.index) + "]";
+      // Appended piecewise: GCC 12 warns (-Wrestrict, a false positive) on "[" + to_string(i) + "]".
+      walked += '[';
+      walked += std::to_string(s.index);
+      walked += ']';
     }
   }
   *cur = value;
