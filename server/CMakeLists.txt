@@ -111,7 +111,7 @@ pealab_server_library(pealab_api api
           api/system_routes.cpp api/catalog_routes.cpp api/runs_routes.cpp api/trace_routes.cpp api/frf_route.cpp
           api/stages_routes.cpp api/suites_routes.cpp api/gain_presets_routes.cpp api/studies_routes.cpp
           api/tune_routes.cpp api/submission.cpp api/param_result.cpp api/static_files.cpp api/docs_routes.cpp
-          api/trace_table.cpp api/run_meta.cpp
+          api/trace_table.cpp api/run_meta.cpp api/admin_routes.cpp
           api/streams/run_stream.cpp api/openapi.cpp
   PUBLIC pealab_http pealab_runs pealab_json pealab_db
   PRIVATE pealab_studies pealab_presets PkgConfig::MATIO OpenSSL::Crypto)
@@ -119,6 +119,7 @@ pealab_server_library(pealab_api api
 pealab_server_library(pealab_cli cli
   SOURCES cli/run_command.cpp cli/serve_command.cpp cli/web_root.cpp cli/suite_command.cpp cli/tune_command.cpp
           cli/bench_command.cpp cli/study_command.cpp cli/plantd_command.cpp cli/bench_realtime_command.cpp
+          cli/admin_reload.cpp
   PUBLIC CLI11::CLI11
   PRIVATE pealab_api pealab_http pealab_studies pealab_suite pealab_runs pealab_stages pealab_hil pealab_realtime
           pealab_plugins pealab_presets pealab_json pealab_db pealab_core)

@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <deque>
 #include <functional>
+#include <iterator>
 #include <memory>
 #include <optional>
 #include <span>
@@ -132,10 +133,46 @@ struct ControllerDescriptor : ControllerText {
 };
 using ControllerInfo = ControllerDescriptor;  ///< the older name
 
-/// All registered controller types, in `order` (open_loop first). Registration happens at static
-/// initialisation (built-ins) and at start-up (plugins), before any run: not thread-safe.
-const std::deque<ControllerDescriptor>& controller_registry() noexcept;
-/// The registry entry for `type`, or nullptr.
+/// A snapshot of the registered controller types, in `order` (open_loop first): a range of
+/// `const ControllerDescriptor&`. Plugins may be registered while the server runs (a reload):
+/// a snapshot never changes, and every entry it points to lives as long as the process.
+class ControllerList {
+ public:
+  using Entries = std::vector<const ControllerDescriptor*>;
+  class iterator {
+   public:
+    using iterator_category = std::forward_iterator_tag;
+    using value_type = ControllerDescriptor;
+    using difference_type = std::ptrdiff_t;
+    using pointer = const ControllerDescriptor*;
+    using reference = const ControllerDescriptor&;
+    iterator() = default;
+    explicit iterator(Entries::const_iterator it) : it_(it) {}
+    reference operator*() const { return **it_; }
+    pointer operator->() const { return *it_; }
+    iterator& operator++() { ++it_; return *this; }
+    iterator operator++(int) { auto old = *this; ++it_; return old; }
+    bool operator==(const iterator& o) const { return it_ == o.it_; }
+
+   private:
+    Entries::const_iterator it_;
+  };
+  explicit ControllerList(std::shared_ptr<const Entries> e) : e_(std::move(e)) {}
+  iterator begin() const { return iterator(e_->begin()); }
+  iterator end() const { return iterator(e_->end()); }
+  std::size_t size() const noexcept { return e_->size(); }
+  bool empty() const noexcept { return e_->empty(); }
+  const ControllerDescriptor& operator[](std::size_t i) const { return *(*e_)[i]; }
+
+ private:
+  std::shared_ptr<const Entries> e_;
+};
+
+/// All registered controller types, in `order`. Registration happens at static initialisation
+/// (built-ins), at start-up and on a reload (plugins); reading is safe from any thread meanwhile.
+ControllerList controller_registry();
+/// The registry entry for `type`, or nullptr. Entries are never removed or moved: the pointer
+/// stays valid for the life of the process.
 const ControllerDescriptor* find_controller(std::string_view type) noexcept;
 /// Schema defaults of `info` (the paper's Table 1 values for the paper's controllers).
 std::vector<double> default_params(const ControllerText& info);

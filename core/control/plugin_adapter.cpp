@@ -67,8 +67,8 @@ ControllerDescriptor PluginAdapter::wrap(const PluginDescriptor& pd, std::string
   d.plugin_sha256 = std::move(sha256);
   const std::string type(pd.type);
   auto create = pd.create;
-  // The registry entry outlives every run; find it by type when building (entries may move while
-  // plugins are still being registered at start-up, never afterwards).
+  // The registry entry outlives every run (entries are never moved or freed); it is found by type
+  // when building, since the descriptor being wrapped here is not the stored one yet.
   d.create = [create, type](std::span<const double> v) -> std::unique_ptr<Controller> {
     const ControllerDescriptor* self = find_controller(type);
     if (!self) throw std::logic_error("plugin controller '" + type + "' is not registered");

@@ -1,8 +1,11 @@
 // The controller registry: built-ins add themselves from their own source files
-// (ControllerRegistrar), plugins at start-up; nothing here lists controllers.
+// (ControllerRegistrar), plugins at start-up and on a reload; nothing here lists controllers.
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <deque>
+#include <memory>
+#include <mutex>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -15,9 +18,23 @@ namespace pealab {
 namespace {
 // Function-local statics: registrars in other translation units may run before this one's
 // namespace-scope objects would be constructed.
-std::deque<ControllerDescriptor>& entries() {
-  static std::deque<ControllerDescriptor> e;
-  return e;
+//
+// Entries are stored once and never moved or freed (a deque only appended to keeps its
+// elements in place): runs, plugin adapters and callers of find_controller() hold pointers to
+// them. Readers see an immutable, ordered snapshot, replaced whole by each registration.
+struct Store {
+  std::mutex mutex;
+  std::deque<ControllerDescriptor> entries;
+  std::shared_ptr<const ControllerList::Entries> ordered = std::make_shared<const ControllerList::Entries>();
+};
+Store& store() {
+  static Store s;
+  return s;
+}
+std::shared_ptr<const ControllerList::Entries> snapshot() {
+  Store& s = store();
+  std::lock_guard lock(s.mutex);
+  return s.ordered;
 }
 std::vector<std::string>& errors() {
   static std::vector<std::string> e;
@@ -35,11 +52,14 @@ bool is_identifier(std::string_view s) {
 
 }  // namespace
 
-const std::deque<ControllerDescriptor>& controller_registry() noexcept { return entries(); }
+ControllerList controller_registry() { return ControllerList(snapshot()); }
 
 const ControllerDescriptor* find_controller(std::string_view type) noexcept {
-  for (const auto& d : entries())
-    if (d.type == type) return &d;
+  try {
+    for (const auto* d : *snapshot())
+      if (d->type == type) return d;
+  } catch (...) {  // the snapshot is copied under a mutex: std::system_error in theory only
+  }
   return nullptr;
 }
 
@@ -105,12 +125,19 @@ std::optional<std::string> check_descriptor(const ControllerText& d) {
 const ControllerDescriptor& register_controller(ControllerDescriptor d) {
   if (auto problem = check_descriptor(d)) throw std::invalid_argument(*problem);
   if (!d.create) throw std::invalid_argument(std::string(d.type) + ": no factory");
-  if (const auto* old = find_controller(d.type))
-    throw std::invalid_argument("duplicate controller type '" + std::string(d.type) + "'" +
-                                (old->plugin_file.empty() ? " (a built-in)" : " (already loaded from " + old->plugin_file + ")"));
-  auto& e = entries();
-  auto at = std::upper_bound(e.begin(), e.end(), d.order, [](int o, const ControllerDescriptor& x) { return o < x.order; });
-  return *e.insert(at, std::move(d));
+  Store& s = store();
+  std::lock_guard lock(s.mutex);
+  for (const auto* old : *s.ordered)
+    if (old->type == d.type)
+      throw std::invalid_argument("duplicate controller type '" + std::string(d.type) + "'" +
+                                  (old->plugin_file.empty() ? " (a built-in)" : " (already loaded from " + old->plugin_file + ")"));
+  const ControllerDescriptor& added = s.entries.emplace_back(std::move(d));
+  auto next = std::make_shared<ControllerList::Entries>(*s.ordered);
+  auto at = std::upper_bound(next->begin(), next->end(), added.order,
+                             [](int o, const ControllerDescriptor* x) { return o < x->order; });
+  next->insert(at, &added);
+  s.ordered = std::move(next);
+  return added;
 }
 
 const std::vector<std::string>& registration_errors() noexcept { return errors(); }

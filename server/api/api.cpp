@@ -84,11 +84,16 @@ Api::Api(const ApiOptions& options, Routes routes)
   routes_.add(Operation("GET", "/api/openapi.json", "getOpenApi", "this document")
           .returns(200, "OpenAPI 3 document", schema(R"({"type": "object"})")).on(http::Lane::kInline),
               [this](const Request&, const http::PathParams&, http::Respond respond) {
+                std::shared_ptr<const std::string> text;
+                {
+                  std::lock_guard lock(openapi_mutex_);
+                  text = openapi_text_;
+                }
                 Response r;
-                r.body = openapi_text_;
+                r.body = *text;
                 respond(std::move(r));
               });
-  openapi_text_ = openapi_document(routes_, PEALAB_VERSION).dump();
+  openapi_text_ = std::make_shared<const std::string>(openapi_document(routes_, PEALAB_VERSION).dump());
 
   hosts_ = {"127.0.0.1", "localhost", "[::1]"};
   const auto add_host = [this](const std::string& h) {
@@ -200,6 +205,12 @@ http::Lane Api::lane(const Request& req) const {
   if (router().match(req.method, req.path, route, params) != http::Router::Match::kFound)
     return http::Lane::kInline;  // 404 / 405
   return route->lane;
+}
+
+void Api::refresh_document() {
+  std::lock_guard lock(openapi_mutex_);  // also keeps two refreshes apart
+  routes_.refresh_schemas();
+  openapi_text_ = std::make_shared<const std::string>(openapi_document(routes_, PEALAB_VERSION).dump());
 }
 
 void Api::handle(const Request& req, http::Respond respond) const {

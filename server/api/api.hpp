@@ -6,6 +6,8 @@
 // static files are served. The API document is generated from the same route table and served
 // at /api/openapi.json. No sockets here (server/http has them), so every handler is testable by
 // building a Request.
+#include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -31,6 +33,10 @@ class Api final : public http::Service {
   /// A WebSocket upgrade of `req`: the refusal (400, 401, 403, 404, 421), or its stream.
   http::StreamOpening open_stream(const http::Request& req) const override;
 
+  /// Makes the API document again (after a reload loaded plugins: the experiment schema lists
+  /// every controller type). Thread-safe against requests for it.
+  void refresh_document();
+
   const http::Router& router() const noexcept { return routes_.router(); }
   const Routes& routes() const noexcept { return routes_; }
 
@@ -46,7 +52,8 @@ class Api final : public http::Service {
   std::vector<std::string> hosts_;  ///< accepted Host names (lower case, no port, IPv6 in [])
   StaticFiles static_files_;
   Routes routes_;
-  std::string openapi_text_;
+  mutable std::mutex openapi_mutex_;
+  std::shared_ptr<const std::string> openapi_text_;  // under openapi_mutex_; replaced whole
 };
 
 /// The host name of a Host header or an origin's authority ("Example:80" -> "example",

@@ -34,6 +34,15 @@ void Routes::schema(const std::string& name, nlohmann::json schema) {
   if (!added && it->second != schema) throw std::logic_error("component schema " + name + " declared twice, differently");
 }
 
+void Routes::schema(const std::string& name, std::function<nlohmann::json()> make) {
+  schema(name, make());
+  made_.emplace_back(name, std::move(make));
+}
+
+void Routes::refresh_schemas() {
+  for (const auto& [name, make] : made_) schemas_[name] = make();
+}
+
 const Operation* Routes::find(const std::string& method, const std::string& path) const {
   const http::Route* route = nullptr;
   http::PathParams params;

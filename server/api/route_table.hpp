@@ -101,6 +101,11 @@ class Routes {
   /// Declares a component schema the operations refer to by ref(name). Declaring the same name
   /// twice is allowed only with the same schema.
   void schema(const std::string& name, nlohmann::json schema);
+  /// A component schema made from state that a reload may change (the controller registry):
+  /// `make` is called now and again by refresh_schemas().
+  void schema(const std::string& name, std::function<nlohmann::json()> make);
+  /// Makes the schemas declared with a function again (after plugins were loaded).
+  void refresh_schemas();
 
   /// The operation a request's method and path match, or null (no route: 404/405).
   const Operation* find(const std::string& method, const std::string& path) const;
@@ -118,6 +123,7 @@ class Routes {
   std::vector<Group> groups_;
   std::vector<std::pair<std::string, StreamOpener>> openers_;
   std::map<std::string, nlohmann::json> schemas_;
+  std::vector<std::pair<std::string, std::function<nlohmann::json()>>> made_;
   std::string current_tag_;
 };
 

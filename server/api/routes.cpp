@@ -14,6 +14,7 @@ Routes lab_routes(const Deps& d) {
   add_gain_preset_routes(r, d);
   if (d.studies) add_study_routes(r, d);
   if (d.tune) add_tune_routes(r, d);
+  if (d.reload) add_admin_routes(r, d);
   return r;
 }
 

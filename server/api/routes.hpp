@@ -2,6 +2,7 @@
 // Every resource of the REST API as one add_X_routes(routes, deps) function, each in its own
 // file next to its handlers; `deps` is what the handlers may use, built by `pealab serve`.
 #include <cstdint>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -18,6 +19,13 @@ class TuneManager;
 
 namespace pealab::api {
 
+/// The outcome of a reload of the admin's stages and plugins (`pealab serve` makes it: it knows
+/// the files it was started with): the status to answer and its JSON body.
+struct ReloadOutcome {
+  unsigned status = 200;
+  nlohmann::json body;
+};
+
 /// What the handlers use: the store, the run manager and the views over them, the options, and
 /// the study and tuning managers (null: their routes are not added).
 struct Deps {
@@ -33,6 +41,15 @@ struct Deps {
   RunViews views;
   studies::StudyManager* studies;
   studies::TuneManager* tune;
+  /// POST /api/admin/reload (null: the route is not added). Set before lab_routes().
+  std::function<ReloadOutcome()> reload;
+
+  /// options.limits with the stage names as configured now (a reload may change them).
+  json::ParseLimits parse_limits() const {
+    json::ParseLimits l = options.limits;
+    if (const auto* reg = runs.stages()) l.stages = reg->names();
+    return l;
+  }
 };
 
 /// Health, version, limits, the schema of experiments (system_routes.cpp).
@@ -55,6 +72,8 @@ void add_gain_preset_routes(Routes& r, const Deps& d);
 void add_study_routes(Routes& r, const Deps& d);
 /// Tuning jobs (tune_routes.cpp; only with a tuning manager).
 void add_tune_routes(Routes& r, const Deps& d);
+/// Reload of the admin's stages and plugins (admin_routes.cpp; only with Deps::reload).
+void add_admin_routes(Routes& r, const Deps& d);
 
 /// Every resource above, in the document's order.
 Routes lab_routes(const Deps& d);

@@ -45,7 +45,7 @@ Response create_run(const Deps& d, const Request& req) {
   const bool pace_given = body.contains("pace") && !body["pace"].is_null();
   runs::Pace pace = take_pace(body);
   // Preset resolved, scenario tag reconciled with the config, warnings collected (submission.cpp).
-  const Submission sub = prepare_submission(std::move(body), d.options.limits, preset_lookup(d.store));
+  const Submission sub = prepare_submission(std::move(body), d.parse_limits(), preset_lookup(d.store));
   const ExperimentConfig& cfg = sub.config;
   if (cfg.backend.type == "stage") {
     // A stage is driven in real time only: its loop is paced by the wall clock, sample by sample.
@@ -201,7 +201,7 @@ Response validate(const Deps& d, const Request& req) {
     Json body = json::parse_body(req.body);
     if (!body.is_object()) return invalid("expected an experiment object, got " + std::string(body.type_name()), "");
     (void)take_pace(body);  // checked as POST /api/runs checks it
-    const Submission sub = prepare_submission(std::move(body), d.options.limits, preset_lookup(d.store));
+    const Submission sub = prepare_submission(std::move(body), d.parse_limits(), preset_lookup(d.store));
     return Response::json(200, {{"ok", true},
                                 {"scenario", sub.config.scenario},
                                 {"warnings", sub.warnings},
@@ -220,8 +220,8 @@ void add_run_routes(Routes& r, const Deps& d) {
   const auto id_of = [](const http::PathParams& p) { return parse_id(p.at("id")); };
   r.group("runs", "experiments queued, running and stored");
   // The experiment and the body of POST /api/runs, from the field table and the registry.
-  r.schema("Experiment", json::experiment_openapi_schema());
-  r.schema("NewRun", json::experiment_openapi_schema(true));
+  r.schema("Experiment", std::function<nlohmann::json()>([] { return json::experiment_openapi_schema(); }));
+  r.schema("NewRun", std::function<nlohmann::json()>([] { return json::experiment_openapi_schema(true); }));
   r.schema("Status", {{"type", "string"},
                       {"enum", std::vector<std::string>(db::kRunStatuses.begin(), db::kRunStatuses.end())}});
   r.schema("RunSummary", schema(R"json({

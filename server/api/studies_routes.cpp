@@ -62,7 +62,6 @@ Json study_warnings(const json::Study& s) {
 
 void add_study_routes(Routes& r, const Deps& d) {
   studies::StudyManager& m = *d.studies;
-  const json::ParseLimits& limits = d.options.limits;
   r.group("studies", "grid sweeps and Monte-Carlo studies, metrics only");
   r.add(Operation("POST", "/api/studies", "createStudy",
                   "run a study (grid sweep and/or Monte-Carlo) on the worker pool, stored as one group, metrics only "
@@ -106,10 +105,10 @@ void add_study_routes(Routes& r, const Deps& d) {
             }
           })json"))
           .fails(400),
-        sync([&m, &limits, &d](const Request& q, const http::PathParams&) {
+        sync([&m, &d](const Request& q, const http::PathParams&) {
           // From the text: the axes run in the order the spec writes them. A base's
           // controller.preset: the saved presets, then the built-in ones, per point's type.
-          auto study = std::make_shared<const json::Study>(json::Study::parse_text(q.body, limits, preset_lookup(d.store)));
+          auto study = std::make_shared<const json::Study>(json::Study::parse_text(q.body, d.parse_limits(), preset_lookup(d.store)));
           Json warnings = study_warnings(*study);
           const std::int64_t id = m.submit(study);
           return Response::json(201, {{"id", id}, {"status", "running"}, {"points", study->size()},

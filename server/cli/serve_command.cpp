@@ -23,6 +23,7 @@
 #include "api/api.hpp"
 #include "api/routes.hpp"
 #include "api/submission.hpp"
+#include "cli/admin_reload.hpp"
 #include "cli/commands.hpp"
 #include "cli/web_root.hpp"
 #include "db/run_store.hpp"
@@ -200,6 +201,7 @@ int serve(const ServeOptions& o) {
   sigemptyset(&signals);
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGHUP);  // reload (AdminReload), taken by the same sigwait(): no handler runs
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
   // Large answers (tens of MB of columns and JSON) are freed after each request; a fixed mmap
@@ -342,8 +344,11 @@ int serve(const ServeOptions& o) {
     // A rerun point of a study whose base names a gain preset: the saved presets, then the built-in ones.
     studies::StudyManager studies(store, manager, o.db, studies::StudyManager::Options{.presets = api::preset_lookup(store)});
     studies::TuneManager tune(store, manager, o.db, studies::TuneManager::Options{});
-    const api::Deps deps(store, manager, ao, &studies, &tune);
+    AdminReload reloader(manager, o.stages_file, o.plugins_dir);
+    api::Deps deps(store, manager, ao, &studies, &tune);
+    deps.reload = [&reloader] { return reloader.reload("POST /api/admin/reload"); };
     api::Api api(ao, api::lab_routes(deps));
+    reloader.on_plugins_loaded([&api] { api.refresh_document(); });  // new controller types in the document
     manager.set_on_stored([&store](std::int64_t id) { api::cache_suite_if_complete(store, id); });
 
     http::SessionLimits limits;
@@ -366,8 +371,14 @@ int serve(const ServeOptions& o) {
     }
     std::cout << "pealab serve: listening on " << url << std::endl;
 
+    // Signals arrive here synchronously (sigwait on a blocked set): the reload runs in this
+    // thread like any code, not in a signal handler.
     int sig = 0;
-    sigwait(&signals, &sig);
+    while (sigwait(&signals, &sig) == 0 && sig == SIGHUP) {
+      const api::ReloadOutcome out = reloader.reload("SIGHUP");
+      std::cerr << "pealab serve: SIGHUP: reload " << (out.status == 200 ? "done: " : "refused: ")
+                << (out.status == 200 ? out.body.dump() : out.body.value("error", out.body.dump())) << std::endl;
+    }
     log->info("serve signal={} draining: running runs stop and are stored, queued runs are marked interrupted",
               sig == SIGTERM ? "SIGTERM" : "SIGINT");
     server.stop_accepting();
@@ -454,7 +465,9 @@ void add_serve_command(CLI::App& app) {
       ->check(CLI::Range(0.0, 1e7));
   cmd->add_option("--stages", o->stages_file,
                   "JSON file of the lab's real stages (docs: guides/real-stages.md): address or device, calibration and "
-                  "safety limits of each; experiments then name one with \"backend\": {\"type\": \"stage\", \"name\": ...}");
+                  "safety limits of each; experiments then name one with \"backend\": {\"type\": \"stage\", \"name\": ...}. "
+                  "Read again by POST /api/admin/reload or SIGHUP while no run is queued or running (a file that does "
+                  "not validate changes nothing)");
   cmd->add_option("--rt-priority", o->rt_priority,
                   "SCHED_FIFO priority (1..99) of a stage run's real-time thread; 0 = normal scheduling. Refused "
                   "without CAP_SYS_NICE / rtprio: the run goes on and its timing.setup_notes says so")
@@ -466,7 +479,9 @@ void add_serve_command(CLI::App& app) {
   cmd->add_flag("--no-mlock", o->no_mlock, "do not lock memory (mlockall) during stage runs");
   cmd->add_option("--plugins", o->plugins_dir,
                   "directory of controller plugins (*.so, see docs guides/own-controller.md); loaded at start, "
-                  "refused with a message naming the file; plugins run in this process as trusted code");
+                  "refused with a message naming the file; plugins run in this process as trusted code. New files are "
+                  "loaded by POST /api/admin/reload or SIGHUP; a loaded plugin is never unloaded (a changed file needs "
+                  "a restart)");
   cmd->add_option("--log-level", o->log_level, "trace, debug, info, warn, error or off")->capture_default_str();
   cmd->callback([o] {
     const int rc = serve(*o);

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <map>
+#include <mutex>
 #include <set>
 
 #include "control/plugin_adapter.hpp"
@@ -13,7 +15,28 @@ namespace pealab::plugins {
 
 namespace fs = std::filesystem;
 
+namespace {
+// Every plugin file loaded by this process (absolute path -> its load), and the lock that
+// serialises loads (the registry check and the registration are one step).
+struct Loaded {
+  std::mutex mutex;
+  std::map<std::string, LoadedPlugin> files;
+};
+Loaded& loaded() {
+  static Loaded l;
+  return l;
+}
+
+LoadedPlugin load_locked(const std::string& path);
+}  // namespace
+
 LoadedPlugin load_plugin(const std::string& path) {
+  std::lock_guard lock(loaded().mutex);
+  return load_locked(path);
+}
+
+namespace {
+LoadedPlugin load_locked(const std::string& path) {
   std::error_code ec;
   const fs::path abs = fs::absolute(path, ec);
   const std::string file = ec ? path : abs.lexically_normal().string();
@@ -70,10 +93,11 @@ LoadedPlugin load_plugin(const std::string& path) {
     const auto& reg = register_controller(PluginAdapter::wrap(p->controllers[i], out.file, out.sha256));
     out.types.emplace_back(reg.type);
   }
+  loaded().files[out.file] = out;
   return out;
 }
 
-std::vector<LoadedPlugin> load_plugin_dir(const std::string& dir) {
+std::vector<fs::path> so_files(const std::string& dir) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw PluginError("plugins directory '" + dir + "' is not a directory");
   std::vector<fs::path> files;
@@ -81,8 +105,59 @@ std::vector<LoadedPlugin> load_plugin_dir(const std::string& dir) {
     if (e.is_regular_file() && e.path().extension() == ".so") files.push_back(e.path());
   if (ec) throw PluginError("plugins directory '" + dir + "': " + ec.message());
   std::sort(files.begin(), files.end());
+  return files;
+}
+}  // namespace
+
+std::vector<LoadedPlugin> load_plugin_dir(const std::string& dir) {
   std::vector<LoadedPlugin> out;
-  for (const auto& f : files) out.push_back(load_plugin(f.string()));
+  for (const auto& f : so_files(dir)) out.push_back(load_plugin(f.string()));
+  return out;
+}
+
+DirReload reload_plugin_dir(const std::string& dir) {
+  const auto files = so_files(dir);
+  std::lock_guard lock(loaded().mutex);
+  DirReload out;
+  std::vector<std::string> seen;
+  for (const auto& f : files) {
+    std::error_code ec;
+    const fs::path abs = fs::absolute(f, ec);
+    const std::string file = ec ? f.string() : abs.lexically_normal().string();
+    seen.push_back(file);
+    const auto old = loaded().files.find(file);
+    if (old == loaded().files.end()) {
+      try {
+        out.loaded.push_back(load_locked(file));
+      } catch (const std::exception& e) {  // PluginError, or anything a plugin's set-up threw
+        out.failed.push_back({file, e.what()});
+      }
+      continue;
+    }
+    // Never opened twice: dlopen would hand back the loaded copy anyway (same path), and the
+    // old code may be running in a live controller, so it is never closed.
+    std::string sha;
+    try {
+      sha = sha256_file(file);
+    } catch (const std::exception& e) {
+      out.failed.push_back({file, "plugin " + file + ": " + e.what()});
+      continue;
+    }
+    if (sha == old->second.sha256)
+      out.unchanged.push_back(file);
+    else
+      out.failed.push_back({file, "plugin " + file + ": changed since it was loaded (SHA-256 " + old->second.sha256.substr(0, 12) +
+                                      "..., now " + sha.substr(0, 12) +
+                                      "...): the loaded version stays in use until pealab serve restarts (a loaded "
+                                      "plugin is never unloaded); to add a new version now, give it a new file name "
+                                      "and new controller type names"});
+  }
+  std::error_code ec;
+  fs::path here = fs::absolute(dir, ec).lexically_normal();
+  if (!here.has_filename()) here = here.parent_path();  // "plugins/" names the same directory
+  for (const auto& [file, p] : loaded().files)
+    if (std::find(seen.begin(), seen.end(), file) == seen.end() && fs::path(file).parent_path() == here)
+      out.missing.push_back(file);
   return out;
 }
 

@@ -31,4 +31,23 @@ LoadedPlugin load_plugin(const std::string& path);
 /// `dir` is not a readable directory or any plugin is refused.
 std::vector<LoadedPlugin> load_plugin_dir(const std::string& dir);
 
+/// What a reload of the plugins directory did.
+struct DirReload {
+  std::vector<LoadedPlugin> loaded;   ///< new files, loaded and registered now
+  std::vector<std::string> unchanged;  ///< loaded before with the same SHA-256: not opened again
+  struct Failure {
+    std::string file, error;
+  };
+  std::vector<Failure> failed;  ///< refused (as load_plugin), or changed since they were loaded
+  /// Loaded before and no longer in the directory: their controllers stay registered (their
+  /// code may still run) until the server restarts.
+  std::vector<std::string> missing;
+};
+/// A reload (POST /api/admin/reload, SIGHUP): every ".so" in `dir` not loaded yet is loaded as
+/// load_plugin() does; one refused is reported and the others still load. A file loaded before
+/// is never opened again: same SHA-256, unchanged; another one, failed ("changed since it was
+/// loaded"): the loaded code stays in use (a live controller may run it; nothing is ever
+/// unloaded) until a restart. Throws PluginError only when `dir` is not a readable directory.
+DirReload reload_plugin_dir(const std::string& dir);
+
 }  // namespace pealab::plugins

@@ -1,5 +1,7 @@
 #include "runs/run_manager.hpp"
 
+#include <algorithm>
+
 namespace pealab::runs {
 
 using Json = nlohmann::json;
@@ -42,6 +44,13 @@ std::shared_ptr<LiveRun> RunManager::find(std::int64_t id) const {
 }
 
 RunManager::Counts RunManager::counts() const { return {queue_.queued(), queue_.running() + stages_->running()}; }
+
+std::vector<std::pair<std::int64_t, std::string>> RunManager::active_runs() const {
+  auto out = stages_->active();
+  for (const auto id : queue_.active_ids()) out.emplace_back(id, "");
+  std::sort(out.begin(), out.end());
+  return out;
+}
 
 RunManager::StopOutcome RunManager::stop(std::int64_t id, const std::string& reason) {
   if (const auto o = queue_.stop(id, reason); o != StopOutcome::kNotFound) return o;

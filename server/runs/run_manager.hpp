@@ -76,6 +76,8 @@ class RunManager {
     std::size_t queued = 0, running = 0;
   };
   Counts counts() const;
+  /// The runs queued or running: {id, stage} (stage "" for a simulated run), in id order.
+  std::vector<std::pair<std::int64_t, std::string>> active_runs() const;
 
   /// SIGTERM: no new runs; queued runs become `interrupted` (reason); running runs stop at their
   /// next chunk or sample and are stored. Returns when every runner has finished, or after a
@@ -92,6 +94,8 @@ class RunManager {
   /// POST /api/estop: latches every stage; their runs fault ("emergency stop") and ramp to
   /// safe_u; idle stages get safe_u over their link (StageRunner::estop).
   nlohmann::json estop(const std::string& source);
+  /// A reload of the stages file (StageRunner::reload: ReloadRefused while a stage is in use).
+  stages::StageDiff reload_stages(std::vector<stages::StageConfig> next) { return stages_->reload(std::move(next)); }
   /// POST /api/estop/reset (StageRunner::reset_estop).
   std::pair<nlohmann::json, bool> reset_estop(const std::string& stage);
 

@@ -160,6 +160,13 @@ std::size_t RunQueue::running() const {
   return running_;
 }
 
+std::vector<std::int64_t> RunQueue::active_ids() const {
+  std::lock_guard lock(mutex_);
+  std::vector<std::int64_t> ids;
+  for (const auto& [id, run] : active_) ids.push_back(id);
+  return ids;
+}
+
 StopOutcome RunQueue::stop(std::int64_t id, const std::string& reason) {
   std::shared_ptr<LiveRun> queued;
   {

@@ -75,6 +75,8 @@ class RunQueue {
   std::shared_ptr<LiveRun> find(std::int64_t id) const;
   std::size_t queued() const;
   std::size_t running() const;
+  /// The ids of the runs queued or running, in id order.
+  std::vector<std::int64_t> active_ids() const;
 
   /// Studies: runs `task` on a worker between runs (stored runs go first). False when stopping.
   bool post_task(std::function<void()> task);

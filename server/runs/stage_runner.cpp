@@ -40,6 +40,7 @@ StageRunner::StageRunner(RunWriter& writer, stages::StageRegistry* registry, Rea
 StageRunner::~StageRunner() { shutdown("server stopped"); }
 
 StageRunner::Slot& StageRunner::slot(const std::string& stage) {
+  std::lock_guard lock(slots_mutex_);
   auto it = slots_.find(stage);
   if (it == slots_.end()) throw std::invalid_argument("unknown stage '" + stage + "'");
   return *it->second;
@@ -47,7 +48,9 @@ StageRunner::Slot& StageRunner::slot(const std::string& stage) {
 
 stages::StageIo& StageRunner::link(const std::string& stage) {
   Slot& s = slot(stage);
-  if (!s.link) s.link = stages::make_stage_io(*registry_->find(stage));
+  const stages::StageConfig* cfg = registry_->find(stage);
+  if (!cfg) throw std::runtime_error("stage '" + stage + "' is no longer configured (removed by a reload)");
+  if (!s.link) s.link = stages::make_stage_io(*cfg);
   s.link->open();  // nothing when open already
   return *s.link;
 }
@@ -117,6 +120,59 @@ std::int64_t StageRunner::submit(const ExperimentConfig& cfg, std::vector<std::s
   return id;
 }
 
+stages::StageDiff StageRunner::reload(std::vector<stages::StageConfig> next) {
+  if (!registry_) throw std::logic_error("no stages registry");
+  // Every gate, in the map's (name) order; nothing else holds two gates, so this cannot deadlock.
+  std::vector<std::pair<std::string, Slot*>> all;
+  {
+    std::lock_guard lock(slots_mutex_);
+    for (auto& [name, s] : slots_) all.emplace_back(name, s.get());
+  }
+  std::vector<std::unique_lock<std::mutex>> gates;
+  for (auto& [name, s] : all) gates.emplace_back(s->gate);
+  std::lock_guard lock(mutex_);
+  if (stopping_) throw ReloadRefused("the server is shutting down");
+  reap_locked();
+  if (!active_.empty()) {
+    const auto& [id, run] = *active_.begin();
+    throw ReloadRefused("run " + std::to_string(id) + " holds stage '" + run->stage() +
+                        "' (a reload waits until no run holds a stage: stop it or let it end)");
+  }
+  if (!threads_.empty())
+    throw ReloadRefused("the thread of run " + std::to_string(threads_.front().run->id()) + " on stage '" +
+                        threads_.front().run->stage() + "' has not ended yet (its controller has not returned)");
+  for (const auto& name : registry_->names()) {
+    if (const std::string held = registry_->held(name); !held.empty())
+      throw ReloadRefused("stage '" + name + "' is held: " + held);
+    if (const std::int64_t h = registry_->holder(name); h != 0)
+      throw ReloadRefused(h > 0 ? "run " + std::to_string(h) + " holds stage '" + name + "'"
+                                : "a run is being created on stage '" + name + "'");
+  }
+  stages::StageDiff d = registry_->replace(std::move(next));
+  // A changed or removed stage's link points at the old address or device: close it (under its
+  // gate); the next use opens the one configured now.
+  for (auto& [name, s] : all)
+    if (std::find(d.changed.begin(), d.changed.end(), name) != d.changed.end() ||
+        std::find(d.removed.begin(), d.removed.end(), name) != d.removed.end())
+      s->link.reset();
+  {
+    std::lock_guard slots(slots_mutex_);
+    for (const auto& name : d.added)
+      if (!slots_.count(name)) slots_[name] = std::make_unique<Slot>();
+  }
+  // A stage that comes back (or is added under a latched name) is latched as stored.
+  if (latches_) {
+    try {
+      for (const auto& row : latches_->latched())
+        if (std::find(d.added.begin(), d.added.end(), row.stage) != d.added.end())
+          registry_->set_latch(row.stage, {true, row.latched_at, row.reason, row.source});
+    } catch (const std::exception& e) {
+      if (auto log = spdlog::get("pealab")) log->error("stages: the stored e-stop latches cannot be read: {}", e.what());
+    }
+  }
+  return d;
+}
+
 void StageRunner::finished(const std::shared_ptr<LiveRun>& run) {
   {
     std::lock_guard lock(mutex_);
@@ -134,6 +190,13 @@ std::shared_ptr<LiveRun> StageRunner::find(std::int64_t id) const {
 std::size_t StageRunner::running() const {
   std::lock_guard lock(mutex_);
   return active_.size();
+}
+
+std::vector<std::pair<std::int64_t, std::string>> StageRunner::active() const {
+  std::lock_guard lock(mutex_);
+  std::vector<std::pair<std::int64_t, std::string>> out;
+  for (const auto& [id, run] : active_) out.emplace_back(id, run->stage());
+  return out;
 }
 
 StopOutcome StageRunner::stop(std::int64_t id, const std::string& reason) {
@@ -173,6 +236,10 @@ Json StageRunner::estop(const std::string& source, std::chrono::milliseconds ack
     work.push_back(std::async(std::launch::async, [this, name, &source, &at]() -> Result {
       Slot& s = slot(name);
       std::lock_guard gate(s.gate);
+      if (!registry_->find(name))  // removed by a reload that took the gate first
+        return {Json{{"stage", name}, {"run_id", nullptr}, {"latched", false}, {"action", "removed by a reload"},
+                     {"confirmed", true}},
+                nullptr};
       latch(name, "emergency stop", source, at);
       Json a = {{"stage", name}, {"run_id", nullptr}, {"latched", true}};
       const std::int64_t holder = registry_->holder(name);
@@ -192,7 +259,8 @@ Json StageRunner::estop(const std::string& source, std::chrono::milliseconds ack
       }
       // Idle: safe_u over the stage's own link, while the gate keeps any run from starting.
       try {
-        const auto answer = link(name).hold_safe(registry_->find(name)->safety.safe_u, kIdleSafeTimeoutS);
+        stages::StageIo& io = link(name);  // throws when the stage is gone
+        const auto answer = io.hold_safe(registry_->find(name)->safety.safe_u, kIdleSafeTimeoutS);
         a["action"] = answer ? "safe_u commanded" : "unreachable: no answer to the safe command within 0.3 s";
         a["confirmed"] = answer.has_value();
       } catch (const std::exception& e) {
@@ -247,7 +315,9 @@ std::pair<Json, bool> StageRunner::reset_estop(const std::string& stage) {
       r["reason"] = why;
       all = false;
     };
-    if (!registry_->latch(name).latched) {
+    if (!registry_->find(name)) {
+      refuse("no longer configured (removed by a reload)");
+    } else if (!registry_->latch(name).latched) {
       r["released"] = true;
       r["reason"] = "not latched";
     } else if (const std::int64_t h = registry_->holder(name); h != 0) {
@@ -332,7 +402,12 @@ int StageRunner::finish_shutdown(std::chrono::steady_clock::time_point deadline)
     t.thread.detach();  // its lambda keeps the session alive
     ++left;
   }
-  for (auto& [name, s] : slots_) {
+  std::vector<Slot*> all;
+  {
+    std::lock_guard lock(slots_mutex_);
+    for (auto& [name, s] : slots_) all.push_back(s.get());
+  }
+  for (Slot* s : all) {
     std::lock_guard gate(s->gate);
     if (s->link && left == 0) s->link->close();
   }

@@ -57,6 +57,12 @@ class StageBusyError : public StageUnavailable {
                              " holds it (one run at a time per stage; stop it or wait)") {}
 };
 
+/// A reload refused because a stage is in use; what() names the run and the stage.
+class ReloadRefused : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 /// How stage runs' real-time threads are set up (`pealab serve --rt-priority/--rt-cpu/--no-mlock`).
 struct RealtimeSetup {
   int priority = 0;         ///< SCHED_FIFO priority 1..99; 0 = normal scheduling
@@ -85,6 +91,8 @@ class StageRunner {
   StopOutcome stop(std::int64_t id, const std::string& reason);
   std::shared_ptr<LiveRun> find(std::int64_t id) const;
   std::size_t running() const;
+  /// The active stage runs: {id, stage}, in id order.
+  std::vector<std::pair<std::int64_t, std::string>> active() const;
 
   /// POST /api/estop: latches every stage (stored first); its run faults ("emergency stop") at
   /// its next sample and ramps to safe_u; an idle stage gets safe_u over its link. Waits up to
@@ -95,6 +103,13 @@ class StageRunner {
   /// its far side confirms safe_u and reports no fault. Returns {stages: [{stage, released,
   /// reason}]} and whether every stage asked for was released (or was not latched).
   std::pair<nlohmann::json, bool> reset_estop(const std::string& stage);
+
+  /// A reload of the stages file (POST /api/admin/reload, SIGHUP): takes every stage's gate (no
+  /// run can be created, no e-stop or reset is half done meanwhile), refuses with ReloadRefused
+  /// while a stage run is active, its thread is still ending, or a stage is held, else replaces
+  /// the registry's set (StageRegistry::replace). A changed or removed stage's link is closed
+  /// (the next use opens the new address); an added stage gets its stored e-stop latch back.
+  stages::StageDiff reload(std::vector<stages::StageConfig> next);
 
   /// SIGTERM, first half: no new runs; every stage run is asked to stop (it ramps and is stored).
   void begin_shutdown(const std::string& reason);
@@ -129,7 +144,10 @@ class StageRunner {
   stages::StageRegistry* registry_;
   const RealtimeSetup setup_;
   std::unique_ptr<db::StageEstopStore> latches_;
-  std::map<std::string, std::unique_ptr<Slot>> slots_;  // one per configured stage, fixed at start
+  // One per stage configured at start or added by a reload; never erased (a Slot& stays valid).
+  // slots_mutex_ guards the map itself, briefly (never held while waiting for a gate).
+  mutable std::mutex slots_mutex_;
+  std::map<std::string, std::unique_ptr<Slot>> slots_;
 
   mutable std::mutex mutex_;
   std::map<std::int64_t, std::shared_ptr<LiveRun>> active_;

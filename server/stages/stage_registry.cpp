@@ -185,45 +185,95 @@ json to_json(const StageConfig& s) {
   return j;
 }
 
-StageRegistry::StageRegistry(std::vector<StageConfig> stages) : stages_(std::move(stages)), state_(stages_.size()) {}
+StageRegistry::StageRegistry(std::vector<StageConfig> stages) {
+  for (auto& c : stages) stages_.push_back(&configs_.emplace_back(std::move(c)));
+  state_.resize(stages_.size());
+}
 
 std::size_t StageRegistry::index(const std::string& name) const {
   for (std::size_t i = 0; i < stages_.size(); ++i)
-    if (stages_[i].name == name) return i;
+    if (stages_[i]->name == name) return i;
   return std::string::npos;
 }
 
+bool StageRegistry::empty() const {
+  std::lock_guard lock(mutex_);
+  return stages_.empty();
+}
+
 std::vector<std::string> StageRegistry::names() const {
+  std::lock_guard lock(mutex_);
   std::vector<std::string> n;
-  for (const auto& s : stages_) n.push_back(s.name);
+  for (const auto* s : stages_) n.push_back(s->name);
   return n;
 }
 
 const StageConfig* StageRegistry::find(const std::string& name) const {
+  std::lock_guard lock(mutex_);
   const auto i = index(name);
-  return i == std::string::npos ? nullptr : &stages_[i];
+  return i == std::string::npos ? nullptr : stages_[i];
+}
+
+StageDiff StageRegistry::diff_locked(const std::vector<StageConfig>& next) const {
+  StageDiff d;
+  for (const auto& c : next) {
+    const auto i = index(c.name);
+    if (i == std::string::npos)
+      d.added.push_back(c.name);
+    else if (stages::to_json(*stages_[i]) == stages::to_json(c))
+      d.unchanged.push_back(c.name);
+    else
+      d.changed.push_back(c.name);
+  }
+  for (const auto* s : stages_)
+    if (std::none_of(next.begin(), next.end(), [&](const StageConfig& c) { return c.name == s->name; }))
+      d.removed.push_back(s->name);
+  return d;
+}
+
+StageDiff StageRegistry::diff(const std::vector<StageConfig>& next) const {
+  std::lock_guard lock(mutex_);
+  return diff_locked(next);
+}
+
+StageDiff StageRegistry::replace(std::vector<StageConfig> next) {
+  std::lock_guard lock(mutex_);
+  StageDiff d = diff_locked(next);
+  std::vector<const StageConfig*> stages;
+  std::vector<State> state;
+  for (auto& c : next) {
+    const auto i = index(c.name);
+    const bool same = i != std::string::npos && stages::to_json(*stages_[i]) == stages::to_json(c);
+    stages.push_back(same ? stages_[i] : &configs_.emplace_back(std::move(c)));
+    State st = i == std::string::npos ? State{} : state_[i];
+    if (!same) st.link = "idle";  // a new address or device: nothing is known of it yet
+    state.push_back(std::move(st));
+  }
+  stages_ = std::move(stages);
+  state_ = std::move(state);
+  return d;
 }
 
 std::optional<StageBusy> StageRegistry::claim(const std::string& name, std::int64_t run_id) {
+  std::lock_guard lock(mutex_);
   const auto i = index(name);
   if (i == std::string::npos) return StageBusy{name, -1};
-  std::lock_guard lock(mutex_);
   if (state_[i].run_id != 0) return StageBusy{name, state_[i].run_id};
   state_[i].run_id = run_id == 0 ? -1 : run_id;  // -1: being created
   return std::nullopt;
 }
 
 void StageRegistry::set_holder(const std::string& name, std::int64_t run_id) {
+  std::lock_guard lock(mutex_);
   const auto i = index(name);
   if (i == std::string::npos) return;
-  std::lock_guard lock(mutex_);
   state_[i].run_id = run_id;
 }
 
 void StageRegistry::release(const std::string& name, std::int64_t run_id) {
+  std::lock_guard lock(mutex_);
   const auto i = index(name);
   if (i == std::string::npos) return;
-  std::lock_guard lock(mutex_);
   if (state_[i].run_id == run_id || run_id == 0) {
     state_[i].run_id = 0;
     if (state_[i].link != "lost") state_[i].link = "idle";
@@ -231,16 +281,16 @@ void StageRegistry::release(const std::string& name, std::int64_t run_id) {
 }
 
 std::int64_t StageRegistry::holder(const std::string& name) const {
+  std::lock_guard lock(mutex_);
   const auto i = index(name);
   if (i == std::string::npos) return 0;
-  std::lock_guard lock(mutex_);
   return state_[i].run_id;
 }
 
 void StageRegistry::set_link(const std::string& name, const std::string& state, bool contact_now) {
+  std::lock_guard lock(mutex_);
   const auto i = index(name);
   if (i == std::string::npos) return;
-  std::lock_guard lock(mutex_);
   state_[i].link = state;
   if (contact_now) state_[i].last_contact = std::chrono::system_clock::now();
 }
@@ -252,30 +302,30 @@ void StageRegistry::record_estop(json entry) {
 }
 
 void StageRegistry::set_latch(const std::string& name, EstopLatch latch) {
+  std::lock_guard lock(mutex_);
   const auto i = index(name);
   if (i == std::string::npos) return;
-  std::lock_guard lock(mutex_);
   state_[i].latch = std::move(latch);
 }
 
 EstopLatch StageRegistry::latch(const std::string& name) const {
+  std::lock_guard lock(mutex_);
   const auto i = index(name);
   if (i == std::string::npos) return {};
-  std::lock_guard lock(mutex_);
   return state_[i].latch;
 }
 
 void StageRegistry::set_held(const std::string& name, std::string why) {
+  std::lock_guard lock(mutex_);
   const auto i = index(name);
   if (i == std::string::npos) return;
-  std::lock_guard lock(mutex_);
   state_[i].held = std::move(why);
 }
 
 std::string StageRegistry::held(const std::string& name) const {
+  std::lock_guard lock(mutex_);
   const auto i = index(name);
   if (i == std::string::npos) return {};
-  std::lock_guard lock(mutex_);
   return state_[i].held;
 }
 
@@ -283,7 +333,7 @@ json StageRegistry::to_json() const {
   json out = json::array();
   std::lock_guard lock(mutex_);
   for (std::size_t i = 0; i < stages_.size(); ++i) {
-    json j = stages::to_json(stages_[i]);
+    json j = stages::to_json(*stages_[i]);
     const State& st = state_[i];
     j["link"] = st.link;
     j["last_contact"] = st.last_contact ? json(iso_time(*st.last_contact)) : json(nullptr);

@@ -1,11 +1,12 @@
 #pragma once
 // StageRegistry: the stages the lab admin configured (`pealab serve --stages FILE`), parsed and
-// range-checked once at start, and their state while the server runs: link state, last contact,
+// range-checked at start and on a reload (POST /api/admin/reload, SIGHUP), and their state while the server runs: link state, last contact,
 // the run holding each (one run at a time per stage: a second one is refused, 409), and the
 // e-stop latch, the server-level list of emergency stops. A client only ever names a stage;
 // addresses, devices and limits come from the file alone.
 #include <chrono>
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -42,15 +43,29 @@ struct EstopLatch {
   std::string at, reason, source;  ///< ISO 8601 UTC; e.g. "emergency stop"; e.g. "POST /api/estop"
 };
 
+/// What a reload of the stages file changed, by stage name (file order).
+struct StageDiff {
+  std::vector<std::string> added, removed, changed, unchanged;
+};
+
 class StageRegistry {
  public:
   explicit StageRegistry(std::vector<StageConfig> stages);
 
-  bool empty() const noexcept { return stages_.empty(); }
+  bool empty() const;
   /// The configured names, in file order.
   std::vector<std::string> names() const;
-  /// The config of a stage, or nullptr.
+  /// The config of a stage, or nullptr. Configs are never freed (a run's session holds its
+  /// stage's by reference): the pointer stays valid after a reload replaced or removed it.
   const StageConfig* find(const std::string& name) const;
+
+  /// The diff replace() would apply (to_json(StageConfig) tells changed from unchanged).
+  StageDiff diff(const std::vector<StageConfig>& next) const;
+  /// A reload (StageRunner::reload checks no run holds a stage first): `next` becomes the
+  /// configured set. An unchanged stage keeps its config and state; a changed one keeps its
+  /// e-stop latch and last contact (its link is "idle" again); a removed one is forgotten here
+  /// (a stored latch stays stored and holds again if it comes back).
+  StageDiff replace(std::vector<StageConfig> next);
 
   /// Takes the stage for `run_id` (0 = being created, set_holder() follows); returns the
   /// refusal when another run holds it.
@@ -90,11 +105,13 @@ class StageRegistry {
     EstopLatch latch;
     std::string held;
   };
-  std::vector<StageConfig> stages_;
   mutable std::mutex mutex_;
-  std::vector<State> state_;
+  std::deque<StageConfig> configs_;         // every config loaded, never freed (see find())
+  std::vector<const StageConfig*> stages_;  // the configured set, in file order
+  std::vector<State> state_;                // one per stages_ entry
   std::vector<nlohmann::json> estops_;
-  std::size_t index(const std::string& name) const;  // npos when unknown
+  std::size_t index(const std::string& name) const;  // npos when unknown; mutex_ held
+  StageDiff diff_locked(const std::vector<StageConfig>& next) const;
 };
 
 /// A wall-clock time as GET /api/stages shows it: ISO 8601 UTC with milliseconds.

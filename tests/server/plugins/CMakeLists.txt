@@ -26,3 +26,10 @@ add_test(NAME sdk_example_plugin_test
 set_tests_properties(sdk_example_plugin_test PROPERTIES
   ENVIRONMENT "PEALAB_BIN=$<TARGET_FILE:pealab>;PEALAB_BUILD_DIR=${PROJECT_BINARY_DIR};PEALAB_SOURCE_DIR=${PROJECT_SOURCE_DIR};CMAKE_COMMAND=${CMAKE_COMMAND};PEALAB_WEB_ROOT=${PROJECT_SOURCE_DIR}/web"
   TIMEOUT 600 LABELS server)
+
+# Reload without a restart (POST /api/admin/reload, SIGHUP): stages files and plugin directories
+# changed under a live server; one stage run against `pealab plantd`.
+pealab_py_test(server_reload_test ${CMAKE_CURRENT_SOURCE_DIR}/reload_test.py
+  ENVIRONMENT "PEALAB_BIN=$<TARGET_FILE:pealab>" "PEALAB_TEST_PLUGINS=${PEALAB_TEST_PLUGIN_LIST}"
+              "PEALAB_WEB_ROOT=${PROJECT_SOURCE_DIR}/web"
+  TIMEOUT 240 LABELS server)
