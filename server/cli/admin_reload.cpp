@@ -40,7 +40,7 @@ api::ReloadOutcome AdminReload::reload_locked() {
     if (active.size() > 5) which += " and " + std::to_string(active.size() - 5) + " more";
     if (which.empty()) which = std::to_string(c.queued + c.running) + " run(s)";
     return {409,
-            {{"error", "reload refused: " + which + " queued or running; stages and plugins are reloaded only while no "
+            {{"error", "reload refused: " + which + (active.size() == 1 ? " is" : " are") + " queued or running; stages and plugins are reloaded only while no "
                            "run is queued or running (stop them or let them end, then reload)"},
              {"running", c.running},
              {"queued", c.queued}}};

@@ -376,8 +376,9 @@ int serve(const ServeOptions& o) {
     int sig = 0;
     while (sigwait(&signals, &sig) == 0 && sig == SIGHUP) {
       const api::ReloadOutcome out = reloader.reload("SIGHUP");
-      std::cerr << "pealab serve: SIGHUP: reload " << (out.status == 200 ? "done: " : "refused: ")
-                << (out.status == 200 ? out.body.dump() : out.body.value("error", out.body.dump())) << std::endl;
+      std::string why = out.status == 200 ? out.body.dump() : out.body.value("error", out.body.dump());
+      if (why.rfind("reload refused: ", 0) == 0) why.erase(0, 16);
+      std::cerr << "pealab serve: SIGHUP: reload " << (out.status == 200 ? "done: " : "refused: ") << why << std::endl;
     }
     log->info("serve signal={} draining: running runs stop and are stored, queued runs are marked interrupted",
               sig == SIGTERM ? "SIGTERM" : "SIGINT");

@@ -168,5 +168,50 @@ TEST(StageRegistry, OneRunPerStage) {
   EXPECT_TRUE(reg.to_json()["backends"].is_array());
 }
 
+// A reload: added, removed, changed and unchanged by name; an unchanged stage keeps its config
+// (the same object) and state, a changed one its latch but not its link state; the configs a
+// session may still hold stay valid after they were replaced or removed.
+TEST(StageRegistry, ReplaceKeepsStateAndNeverFreesAConfig) {
+  StageRegistry reg(parse_stages(kFile));
+  const StageConfig* bench = reg.find("bench-1");
+  const StageConfig* daq = reg.find("daq-1");
+  reg.set_link("bench-1", "up", true);
+  reg.set_link("daq-1", "up", true);
+  reg.set_latch("daq-1", {true, "2026-01-01T00:00:00.000Z", "emergency stop", "POST /api/estop"});
+  json next = kFile;
+  next["stages"][1]["safety"]["x_max"] = 12.0;  // daq-1 changed
+  next["stages"].push_back(kFile["stages"][0]);
+  next["stages"][2]["name"] = "bench-2";        // added
+  StageDiff d = reg.diff(parse_stages(next));
+  EXPECT_EQ(d.added, std::vector<std::string>{"bench-2"});
+  EXPECT_EQ(d.changed, std::vector<std::string>{"daq-1"});
+  EXPECT_EQ(d.unchanged, std::vector<std::string>{"bench-1"});
+  EXPECT_TRUE(d.removed.empty());
+  EXPECT_EQ(reg.find("daq-1")->safety.x_max, 15.0);  // diff() changes nothing
+  d = reg.replace(parse_stages(next));
+  EXPECT_EQ(d.changed, std::vector<std::string>{"daq-1"});
+  EXPECT_EQ(reg.names(), (std::vector<std::string>{"bench-1", "daq-1", "bench-2"}));
+  EXPECT_EQ(reg.find("bench-1"), bench);  // the same object
+  EXPECT_NE(reg.find("daq-1"), daq);
+  EXPECT_EQ(reg.find("daq-1")->safety.x_max, 12.0);
+  EXPECT_EQ(daq->safety.x_max, 15.0);  // the old one still readable (a session may hold it)
+  const json j = reg.to_json();
+  EXPECT_EQ(j["stages"][0]["link"], "up");
+  EXPECT_EQ(j["stages"][1]["link"], "idle");
+  EXPECT_TRUE(j["stages"][1]["estop"]["latched"]);
+  EXPECT_FALSE(j["stages"][1]["last_contact"].is_null());
+  EXPECT_EQ(j["stages"][2]["link"], "idle");
+
+  // bench-1 removed: unknown from then on; its config object stays valid.
+  json only = json::object();
+  only["stages"] = json::array({next["stages"][1]});
+  d = reg.replace(parse_stages(only));
+  EXPECT_EQ(d.removed, (std::vector<std::string>{"bench-1", "bench-2"}));
+  EXPECT_EQ(d.unchanged, std::vector<std::string>{"daq-1"});
+  EXPECT_EQ(reg.find("bench-1"), nullptr);
+  EXPECT_TRUE(reg.claim("bench-1", 0));  // refused: unknown
+  EXPECT_EQ(bench->name, "bench-1");
+}
+
 }  // namespace
 }  // namespace pealab::stages
