@@ -1,7 +1,5 @@
 #include "runs/run_manager.hpp"
 
-#include <algorithm>
-
 namespace pealab::runs {
 
 using Json = nlohmann::json;
@@ -48,7 +46,6 @@ RunManager::Counts RunManager::counts() const { return {queue_.queued(), queue_.
 std::vector<std::pair<std::int64_t, std::string>> RunManager::active_runs() const {
   auto out = stages_->active();
   for (const auto id : queue_.active_ids()) out.emplace_back(id, "");
-  std::sort(out.begin(), out.end());
   return out;
 }
 

@@ -76,7 +76,8 @@ class RunManager {
     std::size_t queued = 0, running = 0;
   };
   Counts counts() const;
-  /// The runs queued or running: {id, stage} (stage "" for a simulated run), in id order.
+  /// The runs queued or running: {id, stage}, stage runs first, then simulated ones (stage ""),
+  /// each in id order.
   std::vector<std::pair<std::int64_t, std::string>> active_runs() const;
 
   /// SIGTERM: no new runs; queued runs become `interrupted` (reason); running runs stop at their

@@ -43,6 +43,8 @@ pealab_e2e_test(e2e_stages stages.test.mjs 120)
 pealab_e2e_test(e2e_workflow workflow.test.mjs 240)
 # Issue 11: the Study and Tune views and the Bode overlay of Compare.
 pealab_e2e_test(e2e_analysis analysis.test.mjs 180)
+# The loop measured by a probe: run view (margins, Bode, Nyquist with the Ms circle) and Compare.
+pealab_e2e_test(e2e_loop loop.test.mjs 150)
 # Runs organised as researchers do: gain sets, tags and notes, filters, Compare of many runs.
 pealab_e2e_test(e2e_research research.test.mjs 180)
 # `pealab study plan`'s Kubernetes files against the Kubernetes API schema, offline (no cluster).

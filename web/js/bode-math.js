@@ -59,7 +59,10 @@ export function paddedRange(values, keep, pad = 0.08, minSpan = 1) {
 export function bodeView(frf, band) {
   const f = frf.f;
   const inBand = (i) => f[i] > 0 && (!band || (f[i] >= band[0] / 1.05 && f[i] <= band[1] * 1.05));
-  const ok = f.map((_, i) => inBand(i) && frf.coherence[i] >= COHERENCE_MIN);
+  // A bin the server marks not valid (no excitation there, too few averages) is never trusted,
+  // whatever its coherence says.
+  const valid = (i) => !Array.isArray(frf.valid) || frf.valid[i] !== false;
+  const ok = f.map((_, i) => inBand(i) && valid(i) && frf.coherence[i] >= COHERENCE_MIN);
   const phase = unwrapDeg(frf.phase_deg, ok);
   const fPos = f.filter((x) => x > 0);
   let xRange = null;
