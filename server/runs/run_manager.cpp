@@ -43,6 +43,12 @@ std::shared_ptr<LiveRun> RunManager::find(std::int64_t id) const {
 
 RunManager::Counts RunManager::counts() const { return {queue_.queued(), queue_.running() + stages_->running()}; }
 
+std::vector<std::pair<std::int64_t, std::string>> RunManager::active_runs() const {
+  auto out = stages_->active();
+  for (const auto id : queue_.active_ids()) out.emplace_back(id, "");
+  return out;
+}
+
 RunManager::StopOutcome RunManager::stop(std::int64_t id, const std::string& reason) {
   if (const auto o = queue_.stop(id, reason); o != StopOutcome::kNotFound) return o;
   if (const auto o = stages_->stop(id, reason); o != StopOutcome::kNotFound) return o;
