@@ -359,7 +359,15 @@ class EstopRace(unittest.TestCase):
         exp = on_stage(sine(3.0), "bench")
         for round_no in range(40):
             if round_no:
-                st, r = rig.server.post("/api/estop/reset", {"stage": "bench"})
+                # The last round's run is stored (faulted) before its session lets go of the stage:
+                # it holds it until the far side confirms the ramp to safe_u, and a reset meanwhile
+                # is refused naming the run. Retry that refusal only, for at most 5 s.
+                deadline = time.monotonic() + 5.0
+                while True:
+                    st, r = rig.server.post("/api/estop/reset", {"stage": "bench"})
+                    if st != 409 or "still holds the stage" not in r.get("error", "") or time.monotonic() > deadline:
+                        break
+                    time.sleep(0.02)
                 self.assertEqual(st, 200, (round_no, r))
             out = {}
             go = threading.Barrier(2)
