@@ -40,7 +40,7 @@ endfunction()
 pealab_server_library(pealab_json json
   SOURCES json/experiment_json.cpp json/experiment_schema.cpp json/trace_csv.cpp json/diagnostics_json.cpp
           json/json_body.cpp json/study_json.cpp json/suite_json.cpp json/fields.cpp json/preset_json.cpp
-          json/loop_json.cpp
+          json/loop_json.cpp json/number_text.cpp
   PUBLIC pealab_core nlohmann_json::nlohmann_json
   PRIVATE pealab_db)
 
@@ -68,7 +68,7 @@ pealab_server_library(pealab_plugins plugins
 
 pealab_server_library(pealab_http http
   SOURCES http/message.cpp http/router.cpp http/listener.cpp http/http_session.cpp http/websocket_session.cpp
-          http/server.cpp http/work_pool.cpp http/ws_budget.cpp
+          http/server.cpp http/work_pool.cpp http/ws_budget.cpp http/buffer_pool.cpp
   PUBLIC Boost::headers spdlog::spdlog nlohmann_json::nlohmann_json Threads::Threads)
 # One Asio/Beast configuration for every translation unit that sees them.
 target_compile_definitions(pealab_http PUBLIC BOOST_ASIO_NO_DEPRECATED BOOST_BEAST_USE_STD_STRING_VIEW)

@@ -163,9 +163,12 @@ TraceTable RunViews::stored_trace(std::int64_t id, const std::vector<std::string
   } else {
     std::tie(b, e) = time_window(tv, from, to);
   }
-  const auto& tt = t[0].samples;
+  auto& tt = t[0].samples;
   table.names.push_back("t");
-  table.columns.emplace_back(tt.begin() + static_cast<std::ptrdiff_t>(b), tt.begin() + static_cast<std::ptrdiff_t>(e));
+  if (b == 0 && e == tt.size())
+    table.columns.push_back(std::move(tt));  // the whole column read: no copy
+  else
+    table.columns.emplace_back(tt.begin() + static_cast<std::ptrdiff_t>(b), tt.begin() + static_cast<std::ptrdiff_t>(e));
   std::vector<std::string> rest(names.begin() + (names.empty() || names[0] != "t" ? 0 : 1), names.end());
   const std::int64_t rb = base + static_cast<std::int64_t>(b), re = base + static_cast<std::int64_t>(e);
   for (auto& c : store_.load_channels(id, rest, rb, re)) {

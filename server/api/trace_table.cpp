@@ -9,10 +9,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
 
+#include "http/buffer_pool.hpp"
+#include "http/work_pool.hpp"
+#include "json/number_text.hpp"
 #include "json/trace_csv.hpp"
 
 namespace pealab::api {
@@ -109,20 +113,88 @@ void append_json_string(std::string& out, std::string_view s) {
   out.push_back('"');
 }
 
+namespace {
+// A large text made of pieces (a full trace: 220,000 numbers for a 10 s run at 5 kHz with 4
+// channels), formatted into buffers of their own on the large-answer pool's idle threads
+// (http::WorkPool::parallel_for) and joined in order, so the text is the one a single pass
+// writes. The buffers, and the answer, come from http::BufferPool (pages already mapped).
+constexpr std::size_t kPieceValues = 32768;  // numbers per piece at most
+
+struct Piece {
+  std::size_t column = 0, begin = 0, end = 0;  // what it holds: rows [begin, end) (of `column`)
+  std::size_t room = 0;                        // bytes it may need
+  std::string text;                            // [0, size) written; kept at its full size for reuse
+  std::size_t size = 0;
+};
+
+// [0, n) cut into pieces of equal size, at most `most` each.
+void cut(std::vector<Piece>& pieces, std::size_t column, std::size_t n, std::size_t most) {
+  const std::size_t m = (n + most - 1) / most;
+  for (std::size_t j = 0; j < m; ++j) pieces.push_back({column, n * j / m, n * (j + 1) / m, 0, {}, 0});
+}
+
+// write(piece, p, texts) writes a piece at p (piece.room of room) and returns the text's end.
+template <class Write>
+void format_pieces(std::vector<Piece>& pieces, std::size_t values, const Write& write) {
+  auto& buffers = http::BufferPool::shared();
+  const auto format = [&](std::size_t k) {
+    thread_local json::NumberTexts texts;
+    Piece& piece = pieces[k];
+    piece.text = buffers.take(piece.room);
+    if (piece.text.size() < piece.room) piece.text.resize(piece.room);  // a kept buffer is already sized
+    piece.size = static_cast<std::size_t>(write(piece, piece.text.data(), texts) - piece.text.data());
+  };
+  if (values > 2 * kPieceValues) {
+    http::WorkPool::parallel_for(pieces.size(), format);
+  } else {
+    for (std::size_t k = 0; k < pieces.size(); ++k) format(k);
+  }
+}
+
+// Makes room for `more` bytes after `out`, in a kept buffer when that is large.
+void make_room(std::string& out, std::size_t more) {
+  if (out.size() + more <= out.capacity()) return;
+  std::string kept = http::BufferPool::shared().take(out.size() + more);
+  kept.assign(out);
+  out.swap(kept);
+}
+
+// Appends a piece's text and gives its buffer back.
+void append_piece(std::string& out, Piece& piece) {
+  out.append(piece.text.data(), piece.size);
+  http::BufferPool::shared().give(std::move(piece.text));
+}
+}  // namespace
+
 void append_columns_json(std::string& out, const TraceTable& table) {
+  std::vector<Piece> pieces;
   std::size_t values = 0;
-  for (const auto& c : table.columns) values += c.size();
-  out.reserve(out.size() + values * 20 + 64);
+  for (std::size_t c = 0; c < table.columns.size(); ++c) {
+    values += table.columns[c].size();
+    cut(pieces, c, table.columns[c].size(), kPieceValues);
+  }
+  for (auto& piece : pieces) piece.room = (piece.end - piece.begin) * (json::kMaxNumberChars + 1);
+  format_pieces(pieces, values, [&](const Piece& piece, char* p, json::NumberTexts& texts) {
+    const double* col = table.columns[piece.column].data();
+    for (std::size_t i = piece.begin; i < piece.end; ++i) {
+      p = texts.write_json(p, col[i]);
+      *p++ = ',';
+    }
+    return p;
+  });
+  std::size_t more = 2;
+  for (const auto& name : table.names) more += name.size() * 6 + 6;  // escaped name, quotes, ":[],"
+  for (const auto& piece : pieces) more += piece.size;
+  make_room(out, more);
   out.push_back('{');
+  std::size_t k = 0;
   for (std::size_t i = 0; i < table.names.size(); ++i) {
     if (i) out.push_back(',');
     append_json_string(out, table.names[i]);
     out += ":[";
-    const auto& col = table.columns[i];
-    for (std::size_t k = 0; k < col.size(); ++k) {
-      if (k) out.push_back(',');
-      append_json_number(out, col[k]);
-    }
+    const bool any = k < pieces.size() && pieces[k].column == i;
+    for (; k < pieces.size() && pieces[k].column == i; ++k) append_piece(out, pieces[k]);
+    if (any) out.pop_back();  // the last value's comma
     out.push_back(']');
   }
   out.push_back('}');
@@ -136,18 +208,30 @@ std::string channel_unit(const std::string& name) {
 }
 
 std::string to_csv(const TraceTable& table, const TraceMeta* meta) {
-  std::ostringstream os;
+  std::ostringstream head;
   if (meta) {
     // One line each; JSON texts hold no newline (dump() without indent).
-    os << "# pealab run " << meta->id << "\n# name: " << meta->name << "\n# units:";
+    head << "# pealab run " << meta->id << "\n# name: " << meta->name << "\n# units:";
     for (std::size_t i = 0; i < table.names.size(); ++i)
-      os << ' ' << table.names[i] << '=' << (i < meta->units.size() && !meta->units[i].empty() ? meta->units[i] : "-");
-    os << "\n# config: " << meta->config_json << "\n# metrics: " << meta->metrics_json << '\n';
+      head << ' ' << table.names[i] << '=' << (i < meta->units.size() && !meta->units[i].empty() ? meta->units[i] : "-");
+    head << "\n# config: " << meta->config_json << "\n# metrics: " << meta->metrics_json << '\n';
   }
+  head << json::csv_header(table.names);
   std::vector<std::span<const double>> cols;
   for (const auto& c : table.columns) cols.emplace_back(c);
-  json::write_csv(os, table.names, cols);
-  return os.str();
+  const std::size_t rows = table.rows(), channels = std::max<std::size_t>(1, cols.size());
+  std::vector<Piece> pieces;
+  cut(pieces, 0, rows, std::max<std::size_t>(1, kPieceValues / channels));
+  for (auto& piece : pieces) piece.room = json::csv_rows_room(piece.end - piece.begin, cols.size());
+  format_pieces(pieces, rows * channels, [&](const Piece& piece, char* p, json::NumberTexts& texts) {
+    return json::write_csv_rows(p, cols, piece.begin, piece.end, texts);
+  });
+  std::string out = head.str();
+  std::size_t more = 0;
+  for (const auto& piece : pieces) more += piece.size;
+  make_room(out, more);
+  for (auto& piece : pieces) append_piece(out, piece);
+  return out;
 }
 
 namespace {

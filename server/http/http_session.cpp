@@ -4,6 +4,7 @@
 #include <boost/asio/post.hpp>
 #include <boost/beast/websocket/rfc6455.hpp>
 
+#include "http/buffer_pool.hpp"
 #include "http/fail.hpp"
 #include "http/service.hpp"
 #include "http/websocket_session.hpp"
@@ -236,7 +237,7 @@ void HttpSession::send(Response res, bool keep_alive, bool head) {
   status_ = res.status;
   ctx_->log->info("http method={} path={} status={} bytes={} ms={:.2f}", method_, target_, status_, bytes,
                   std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started_).count());
-  out_ = out;
+  answer_ = out;
   stream_.expires_after(ctx_->limits.write_timeout);
   bhttp::async_write(stream_, *out,
                      beast::bind_front_handler(&HttpSession::on_write, shared_from_this(), out->need_eof()));
@@ -244,6 +245,10 @@ void HttpSession::send(Response res, bool keep_alive, bool head) {
 
 void HttpSession::on_write(bool close, beast::error_code ec, std::size_t) {
   out_.reset();
+  if (answer_) {  // a large body's buffer serves the next large answer (http/buffer_pool.hpp)
+    BufferPool::shared().give(std::move(answer_->body()));
+    answer_.reset();
+  }
   if (ec) return fail(*ctx_->log, ec, "write");
   if (close) return do_close();
   do_read();

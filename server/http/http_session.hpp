@@ -48,6 +48,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   ConnectionSlot slot_;
   std::optional<boost::beast::http::request_parser<boost::beast::http::string_body>> parser_;
   std::shared_ptr<void> out_;  // the response being written
+  std::shared_ptr<boost::beast::http::response<boost::beast::http::string_body>> answer_;  // its body goes back to BufferPool
   std::shared_ptr<std::array<char, 16384>> drain_;
   std::size_t drained_ = 0;
   std::chrono::steady_clock::time_point header_deadline_;  // the whole-header limit

@@ -30,6 +30,13 @@ class WorkPool {
   /// Waits for every queued job and stops the threads (idempotent).
   void join();
 
+  /// Runs task(0) .. task(n - 1) and returns when all have run (rethrowing the first exception).
+  /// On one of a pool's threads, up to threads - 1 helpers are posted to that pool and take
+  /// tasks as they become free; the caller takes tasks too and never waits for a helper that has
+  /// not started, so a busy pool (or a full queue) only means the caller runs the tasks itself.
+  /// Elsewhere the tasks run on the caller, in order.
+  static void parallel_for(std::size_t n, const std::function<void(std::size_t)>& task);
+
   /// Jobs queued or running.
   std::size_t pending() const noexcept { return pending_.load(); }
   std::size_t max_pending() const noexcept { return max_pending_; }
@@ -45,6 +52,7 @@ class WorkPool {
   std::deque<std::function<void()>> jobs_;
   bool stopping_ = false;
   std::vector<std::thread> threads_;
+  std::size_t thread_count_ = 0;
 };
 
 }  // namespace pealab::http
