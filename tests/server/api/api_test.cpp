@@ -5,11 +5,16 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
 #include <future>
 #include <thread>
 
 #include "db/temp_db.hpp"
+#include "http/work_pool.hpp"
 
 using namespace pealab;
 using Json = nlohmann::json;
@@ -393,6 +398,63 @@ TEST_F(ApiTest, TraceWindowFromAfterToIs400NamingTo) {
   EXPECT_EQ(r.status, 400u) << r.body;
   EXPECT_EQ(json_of(r)["field"], "to");
   EXPECT_EQ(call("GET", path + "/trace?from=0.1&to=0.1").status, 200u) << "from == to is a window";
+}
+
+// A full trace read as JSON (and CSV) gives back the stored doubles bit for bit, in the shape
+// api.md documents; the answer is large enough to be formatted in pieces, and built on a pool
+// thread (as the server does) it is the same text.
+TEST_F(ApiTest, FullTraceRoundTripsTheStoredSamplesBitForBit) {
+  const auto id = create(small_run(4.0));  // 4.05 s at 5 kHz: 20,250 rows x 4 channels
+  ASSERT_EQ(wait_done(id)["status"], "completed");
+  const std::string path = "/api/runs/" + std::to_string(id) + "/trace?channels=t,xd,x,u";
+  const auto r = call("GET", path);
+  ASSERT_EQ(r.status, 200u) << r.body.substr(0, 200);
+  const Json doc = json_of(r);
+  EXPECT_EQ(doc["id"], id);
+  EXPECT_EQ(doc["channels"], Json({"t", "xd", "x", "u"}));
+  EXPECT_EQ(doc["decimated"], false);
+  const auto stored = store_->load_channels(id, {"t", "xd", "x", "u"});
+  ASSERT_EQ(stored.size(), 4u);
+  ASSERT_EQ(doc["n"], stored[0].samples.size());
+  ASSERT_GT(stored[0].samples.size() * 4, 65'536u) << "large enough for the pieces";
+  for (const auto& c : stored) {
+    const Json& col = doc["columns"][c.name];
+    ASSERT_EQ(col.size(), c.samples.size()) << c.name;
+    for (std::size_t k = 0; k < c.samples.size(); ++k) {
+      const double v = c.samples[k];
+      ASSERT_TRUE(std::isfinite(v)) << c.name << "[" << k << "]";
+      if (v == 0 && std::signbit(v)) {  // "-0", which a JSON parser may read as the integer 0
+        ASSERT_EQ(col[k].get<double>(), 0.0);
+        continue;
+      }
+      ASSERT_EQ(std::bit_cast<std::uint64_t>(col[k].get<double>()), std::bit_cast<std::uint64_t>(v))
+          << c.name << "[" << k << "] " << col[k].dump();
+    }
+  }
+  // On a pool of two threads (the helper formats pieces too): the same bytes.
+  http::WorkPool pool("test", 2, 8);
+  std::promise<std::pair<std::string, std::string>> on_pool;
+  ASSERT_TRUE(pool.post([&] { on_pool.set_value({call("GET", path).body, call("GET", path + "&format=csv").body}); }));
+  const auto [json_text, csv_text] = on_pool.get_future().get();
+  EXPECT_EQ(json_text, r.body);
+  EXPECT_EQ(csv_text, call("GET", path + "&format=csv").body);
+  // CSV: after the comment lines and the header, one row per sample, the same doubles.
+  std::istringstream in(csv_text);
+  std::string line;
+  while (std::getline(in, line) && line.rfind('#', 0) == 0) {
+  }
+  EXPECT_EQ(line, "t,xd,x,u");
+  std::size_t row = 0;
+  for (; std::getline(in, line); ++row) {
+    std::istringstream cells(line);
+    std::string cell;
+    for (const auto& c : stored) {
+      ASSERT_TRUE(std::getline(cells, cell, ',')) << line;
+      ASSERT_EQ(std::bit_cast<std::uint64_t>(std::strtod(cell.c_str(), nullptr)), std::bit_cast<std::uint64_t>(c.samples[row]))
+          << c.name << "[" << row << "] " << cell;
+    }
+  }
+  EXPECT_EQ(row, stored[0].samples.size());
 }
 
 TEST_F(ApiTest, LargeTraceAnswersAreCappedAndRationed) {

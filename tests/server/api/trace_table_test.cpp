@@ -6,9 +6,21 @@
 
 #include <matio.h>
 
+#include <bit>
+#include <charconv>
 #include <cmath>
 #include <filesystem>
+#include <cstdlib>
 #include <fstream>
+#include <functional>
+#include <future>
+#include <limits>
+#include <random>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "http/work_pool.hpp"
 
 using namespace pealab::api;
 
@@ -95,6 +107,114 @@ TEST(Encodings, JsonCsvMat) {
   ASSERT_TRUE(mat) << error;
   EXPECT_EQ(mat->substr(0, 6), "MATLAB");
   EXPECT_GT(mat->size(), 128u);
+}
+
+namespace {
+// A table large enough to be formatted in pieces (in parallel on a pool): every kind of double
+// (random bit patterns: all exponents, subnormals, NaN), a time ramp, repeats, -0, infinities.
+TraceTable large_table() {
+  TraceTable t;
+  t.names = {"t", "x", "u", "w\"q"};
+  t.columns.resize(4);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> um(-25.0, 25.0);
+  for (std::size_t i = 0; i < 30'011; ++i) {
+    t.columns[0].push_back((static_cast<double>(i) - 5000.0) * 0.0002);
+    t.columns[1].push_back(std::bit_cast<double>(rng()));
+    t.columns[2].push_back(i % 3 ? t.columns[2].empty() ? 0.0 : t.columns[2].back() : um(rng));
+    t.columns[3].push_back(i % 1000 == 0 ? -0.0 : i % 1001 == 0 ? std::numeric_limits<double>::infinity() : um(rng));
+  }
+  return t;
+}
+
+// The same text one plain pass of to_chars writes (what the answers always were).
+std::string one_pass_json(const TraceTable& t) {
+  std::string out = "{";
+  for (std::size_t i = 0; i < t.names.size(); ++i) {
+    if (i) out += ",";
+    append_json_string(out, t.names[i]);
+    out += ":[";
+    for (std::size_t k = 0; k < t.columns[i].size(); ++k) {
+      if (k) out += ",";
+      append_json_number(out, t.columns[i][k]);
+    }
+    out += "]";
+  }
+  return out + "}";
+}
+
+std::string on_pool(const std::function<std::string()>& build) {
+  pealab::http::WorkPool pool("test", 2, 8);
+  std::promise<std::string> done;
+  EXPECT_TRUE(pool.post([&] { done.set_value(build()); }));
+  return done.get_future().get();
+}
+}  // namespace
+
+// The numbers of a large answer read back as the very doubles (bit for bit; non-finite as null),
+// in the JSON shape of before, with the same text whether built alone or on a pool's threads.
+TEST(Encodings, LargeJsonRoundTripsBitForBit) {
+  const TraceTable t = large_table();
+  std::string alone;
+  append_columns_json(alone, t);
+  const std::string pooled = on_pool([&] {
+    std::string s = "{\"id\":1,\"columns\":";
+    append_columns_json(s, t);
+    return s;
+  });
+  EXPECT_EQ(pooled, "{\"id\":1,\"columns\":" + alone);
+  EXPECT_EQ(alone, one_pass_json(t));
+  const auto doc = nlohmann::json::parse(alone);  // valid JSON
+  ASSERT_EQ(doc.size(), t.names.size());
+  std::size_t compared = 0;
+  for (std::size_t i = 0; i < t.names.size(); ++i) {
+    const auto& col = doc.at(t.names[i]);
+    ASSERT_EQ(col.size(), t.columns[i].size()) << t.names[i];
+    for (std::size_t k = 0; k < col.size(); ++k) {
+      const double v = t.columns[i][k];
+      if (!std::isfinite(v)) {
+        ASSERT_TRUE(col[k].is_null()) << t.names[i] << "[" << k << "]";
+        continue;
+      }
+      if (v == 0 && std::signbit(v)) {  // "-0": a JSON parser may read it as the integer 0
+        ASSERT_EQ(col[k].get<double>(), 0.0);
+        continue;
+      }
+      ASSERT_EQ(std::bit_cast<std::uint64_t>(col[k].get<double>()), std::bit_cast<std::uint64_t>(v))
+          << t.names[i] << "[" << k << "] " << col[k].dump();
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 110'000u);
+  EXPECT_NE(alone.find("-0,"), std::string::npos) << "-0 keeps its sign in the text";
+}
+
+// CSV: one row per sample, each number as to_chars writes it, read back bit for bit by strtod.
+TEST(Encodings, LargeCsvRoundTripsBitForBit) {
+  const TraceTable t = large_table();
+  const std::string alone = to_csv(t);
+  EXPECT_EQ(on_pool([&] { return to_csv(t); }), alone);
+  std::istringstream in(alone);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "t,x,u,w\"q");
+  std::size_t row = 0;
+  while (std::getline(in, line)) {
+    std::size_t at = 0;
+    for (std::size_t i = 0; i < t.columns.size(); ++i) {
+      const std::size_t end = std::min(line.find(',', at), line.size());
+      const std::string cell = line.substr(at, end - at);
+      const double v = t.columns[i][row];
+      char expect[64];
+      EXPECT_EQ(cell, std::string(expect, std::to_chars(expect, expect + sizeof expect, v).ptr));
+      if (!std::isnan(v)) {
+        ASSERT_EQ(std::bit_cast<std::uint64_t>(std::strtod(cell.c_str(), nullptr)), std::bit_cast<std::uint64_t>(v)) << cell;
+      }
+      at = end + 1;
+    }
+    ++row;
+  }
+  EXPECT_EQ(row, t.rows());
 }
 
 // The .mat's `pealab` struct as MATLAB and Octave read it: channels a cellstr, metrics with

@@ -1,2 +1,3 @@
 pealab_test(experiment_json_test experiment_json_test.cpp pealab_server)
 pealab_test(preset_window_test preset_window_test.cpp pealab_server)
+pealab_test(number_text_test number_text_test.cpp pealab_server)
