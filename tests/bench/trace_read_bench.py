@@ -9,7 +9,8 @@ threads), POSTs --runs PID+DOB runs of 10 s at 5 kHz (settle 1 s: 55,000 samples
   CSV full trace           the same with format=csv
   1,000-sample window      GET ...?channels=t,xd,x,u&from=3&to=3.1998 (JSON)
 Each read is repeated --repeats times (cycling over the runs); prints the median of each, in ms,
-and the bytes of each answer. Stdlib only.
+the bytes of each answer, and the server's CPU time and page faults per full JSON read (from
+/proc: every thread's schedstat, the process's minor faults). Stdlib only.
 
     tests/bench/trace_read_bench.py [--pealab build/pealab] [--runs 3] [--repeats 9] [--port 0]
     tests/bench/trace_read_bench.py --pealab A --pealab B --rounds 3   # A and B alternately
@@ -95,6 +96,20 @@ def post_stored(base):
     return rid, dt
 
 
+def server_usage(pid):
+    """(CPU seconds of every thread, minor page faults) of process pid, from /proc."""
+    cpu = 0
+    for tid in os.listdir("/proc/%d/task" % pid):
+        try:
+            with open("/proc/%d/task/%s/schedstat" % (pid, tid)) as f:
+                cpu += int(f.read().split()[0])
+        except OSError:  # the thread ended meanwhile
+            pass
+    with open("/proc/%d/stat" % pid) as f:
+        minflt = int(f.read().rsplit(")", 1)[1].split()[7])
+    return cpu * 1e-9, minflt
+
+
 def timed(base, path):
     t0 = time.perf_counter()
     body = request(base, path)
@@ -119,11 +134,16 @@ def measure(pealab, runs, repeats, port):
         for key, path in reads.items():
             timed(srv.base, path % ids[0])  # warm: the first read of a run pays page-cache misses
             times = []
+            cpu0, faults0 = server_usage(srv.proc.pid)
             for k in range(repeats):
                 dt, body = timed(srv.base, path % ids[k % len(ids)])
                 times.append(dt)
+            cpu1, faults1 = server_usage(srv.proc.pid)
             out[key] = statistics.median(times) * 1e3
             sizes[key] = len(body)
+            if key == "json":
+                out["cpu"] = (cpu1 - cpu0) / repeats * 1e3
+                out["faults"] = (faults1 - faults0) / repeats
         doc = json.loads(request(srv.base, reads["json"] % ids[0]))
         w = json.loads(request(srv.base, reads["window"] % ids[0]))
         sizes["rows"], sizes["window_rows"] = doc["n"], w["n"]
@@ -147,16 +167,18 @@ def main():
         for b in binaries:
             m, sizes[b] = measure(b, a.runs, a.repeats, a.port)
             results[b].append(m)
-            print("round %d %s: POST->stored %.1f ms, JSON full %.1f ms, CSV full %.1f ms, window %.2f ms" %
-                  (r + 1, b, m["post"], m["json"], m["csv"], m["window"]), flush=True)
+            print("round %d %s: POST->stored %.1f ms, JSON full %.1f ms (server CPU %.1f ms, %d page faults), "
+                  "CSV full %.1f ms, window %.2f ms" %
+                  (r + 1, b, m["post"], m["json"], m["cpu"], m["faults"], m["csv"], m["window"]), flush=True)
     print()
     for b in binaries:
         s = sizes[b]
-        med = {k: statistics.median(x[k] for x in results[b]) for k in ("post", "json", "csv", "window")}
+        med = {k: statistics.median(x[k] for x in results[b]) for k in ("post", "json", "cpu", "faults", "csv", "window")}
         print("%s (median over %d rounds; %d rows x 4 channels, JSON %d bytes, CSV %d bytes, window %d rows)" %
               (b, a.rounds, s["rows"], s["json"], s["csv"], s["window_rows"]))
         print("  POST -> stored       %7.1f ms" % med["post"])
-        print("  GET JSON full trace  %7.1f ms" % med["json"])
+        print("  GET JSON full trace  %7.1f ms   server CPU %.1f ms, %d page faults per read" %
+              (med["json"], med["cpu"], med["faults"]))
         print("  GET CSV full trace   %7.1f ms" % med["csv"])
         print("  GET 1,000-sample     %7.2f ms" % med["window"])
     print("load average: %.2f %.2f %.2f" % os.getloadavg())
