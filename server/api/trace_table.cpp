@@ -117,8 +117,13 @@ namespace {
 // A large text made of pieces (a full trace: 220,000 numbers for a 10 s run at 5 kHz with 4
 // channels), formatted into buffers of their own on the large-answer pool's idle threads
 // (http::WorkPool::parallel_for) and joined in order, so the text is the one a single pass
-// writes. The buffers, and the answer, come from http::BufferPool (pages already mapped).
+// writes. The pieces are formatted kRoundPieces at a time and appended (their buffers given back)
+// before the next round: an answer holds its own text and at most kRoundPieces pieces (6.5 MB),
+// never all of its pieces besides itself. The answer has room for every number at its longest
+// from the start (pages never written are never mapped), so it is never moved. The buffers, and
+// the answer, come from http::BufferPool (pages already mapped).
 constexpr std::size_t kPieceValues = 32768;  // numbers per piece at most
+constexpr std::size_t kRoundPieces = 8;      // pieces formatted at once (a 220,000-number answer: one round)
 
 struct Piece {
   std::size_t column = 0, begin = 0, end = 0;  // what it holds: rows [begin, end) (of `column`)
@@ -133,9 +138,10 @@ void cut(std::vector<Piece>& pieces, std::size_t column, std::size_t n, std::siz
   for (std::size_t j = 0; j < m; ++j) pieces.push_back({column, n * j / m, n * (j + 1) / m, 0, {}, 0});
 }
 
-// write(piece, p, texts) writes a piece at p (piece.room of room) and returns the text's end.
-template <class Write>
-void format_pieces(std::vector<Piece>& pieces, std::size_t values, const Write& write) {
+// write(piece, p, texts) writes a piece at p (piece.room of room) and returns the text's end;
+// emit(piece) then takes its text, in order, round by round; its buffer goes back to the pool.
+template <class Write, class Emit>
+void format_pieces(std::vector<Piece>& pieces, std::size_t values, const Write& write, const Emit& emit) {
   auto& buffers = http::BufferPool::shared();
   const auto format = [&](std::size_t k) {
     thread_local json::NumberTexts texts;
@@ -144,10 +150,19 @@ void format_pieces(std::vector<Piece>& pieces, std::size_t values, const Write& 
     if (piece.text.size() < piece.room) piece.text.resize(piece.room);  // a kept buffer is already sized
     piece.size = static_cast<std::size_t>(write(piece, piece.text.data(), texts) - piece.text.data());
   };
-  if (values > 2 * kPieceValues) {
-    http::WorkPool::parallel_for(pieces.size(), format);
-  } else {
-    for (std::size_t k = 0; k < pieces.size(); ++k) format(k);
+  const bool parallel = values > 2 * kPieceValues;
+  for (std::size_t first = 0; first < pieces.size(); first += kRoundPieces) {
+    const std::size_t n = std::min(kRoundPieces, pieces.size() - first);
+    if (parallel) {
+      http::WorkPool::parallel_for(n, [&](std::size_t k) { format(first + k); });
+    } else {
+      for (std::size_t k = 0; k < n; ++k) format(first + k);
+    }
+    for (std::size_t k = first; k < first + n; ++k) {
+      emit(pieces[k]);
+      buffers.give(std::move(pieces[k].text));
+      pieces[k].text = std::string();
+    }
   }
 }
 
@@ -157,12 +172,6 @@ void make_room(std::string& out, std::size_t more) {
   std::string kept = http::BufferPool::shared().take(out.size() + more);
   kept.assign(out);
   out.swap(kept);
-}
-
-// Appends a piece's text and gives its buffer back.
-void append_piece(std::string& out, Piece& piece) {
-  out.append(piece.text.data(), piece.size);
-  http::BufferPool::shared().give(std::move(piece.text));
 }
 }  // namespace
 
@@ -174,28 +183,43 @@ void append_columns_json(std::string& out, const TraceTable& table) {
     cut(pieces, c, table.columns[c].size(), kPieceValues);
   }
   for (auto& piece : pieces) piece.room = (piece.end - piece.begin) * (json::kMaxNumberChars + 1);
-  format_pieces(pieces, values, [&](const Piece& piece, char* p, json::NumberTexts& texts) {
-    const double* col = table.columns[piece.column].data();
-    for (std::size_t i = piece.begin; i < piece.end; ++i) {
-      p = texts.write_json(p, col[i]);
-      *p++ = ',';
-    }
-    return p;
-  });
-  std::size_t more = 2;
-  for (const auto& name : table.names) more += name.size() * 6 + 6;  // escaped name, quotes, ":[],"
-  for (const auto& piece : pieces) more += piece.size;
-  make_room(out, more);
+  std::size_t most = 2 + 16;  // braces, and a few bytes for the caller's closing ones
+  for (const auto& name : table.names) most += name.size() * 6 + 6;  // escaped name, quotes, ":[],"
+  for (const auto& piece : pieces) most += piece.room;
+  make_room(out, most);
   out.push_back('{');
-  std::size_t k = 0;
-  for (std::size_t i = 0; i < table.names.size(); ++i) {
-    if (i) out.push_back(',');
-    append_json_string(out, table.names[i]);
-    out += ":[";
-    const bool any = k < pieces.size() && pieces[k].column == i;
-    for (; k < pieces.size() && pieces[k].column == i; ++k) append_piece(out, pieces[k]);
-    if (any) out.pop_back();  // the last value's comma
+  std::size_t opened = 0;  // columns opened so far
+  const auto end_column = [&] {
+    if (out.back() == ',') out.pop_back();  // the last value's comma
     out.push_back(']');
+  };
+  const auto open_through = [&](std::size_t column) {  // columns of no rows are opened (and closed) too
+    for (; opened <= column; ++opened) {
+      if (opened) {
+        end_column();
+        out.push_back(',');
+      }
+      append_json_string(out, table.names[opened]);
+      out += ":[";
+    }
+  };
+  format_pieces(
+      pieces, values,
+      [&](const Piece& piece, char* p, json::NumberTexts& texts) {
+        const double* col = table.columns[piece.column].data();
+        for (std::size_t i = piece.begin; i < piece.end; ++i) {
+          p = texts.write_json(p, col[i]);
+          *p++ = ',';
+        }
+        return p;
+      },
+      [&](const Piece& piece) {
+        open_through(piece.column);
+        out.append(piece.text.data(), piece.size);
+      });
+  if (!table.names.empty()) {
+    open_through(table.names.size() - 1);
+    end_column();
   }
   out.push_back('}');
 }
@@ -219,18 +243,23 @@ std::string to_csv(const TraceTable& table, const TraceMeta* meta) {
   head << json::csv_header(table.names);
   std::vector<std::span<const double>> cols;
   for (const auto& c : table.columns) cols.emplace_back(c);
-  const std::size_t rows = table.rows(), channels = std::max<std::size_t>(1, cols.size());
+  // As many rows as the shortest column (as write_csv): a column is never read beyond its end.
+  std::size_t rows = cols.empty() ? 0 : cols[0].size();
+  for (const auto& c : cols) rows = std::min(rows, c.size());
+  const std::size_t channels = std::max<std::size_t>(1, cols.size());
   std::vector<Piece> pieces;
   cut(pieces, 0, rows, std::max<std::size_t>(1, kPieceValues / channels));
   for (auto& piece : pieces) piece.room = json::csv_rows_room(piece.end - piece.begin, cols.size());
-  format_pieces(pieces, rows * channels, [&](const Piece& piece, char* p, json::NumberTexts& texts) {
-    return json::write_csv_rows(p, cols, piece.begin, piece.end, texts);
-  });
   std::string out = head.str();
-  std::size_t more = 0;
-  for (const auto& piece : pieces) more += piece.size;
-  make_room(out, more);
-  for (auto& piece : pieces) append_piece(out, piece);
+  std::size_t most = 0;
+  for (const auto& piece : pieces) most += piece.room;
+  make_room(out, most);
+  format_pieces(
+      pieces, rows * channels,
+      [&](const Piece& piece, char* p, json::NumberTexts& texts) {
+        return json::write_csv_rows(p, cols, piece.begin, piece.end, texts);
+      },
+      [&](const Piece& piece) { out.append(piece.text.data(), piece.size); });
   return out;
 }
 

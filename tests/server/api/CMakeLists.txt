@@ -1,4 +1,6 @@
 pealab_test(trace_table_test trace_table_test.cpp pealab_server)
+# Counts every allocation (its own operator new): alone in its binary.
+pealab_test(trace_memory_test trace_memory_test.cpp pealab_server)
 pealab_test(static_files_test static_files_test.cpp pealab_server)
 pealab_test(json_body_test json_body_test.cpp pealab_server)
 pealab_test(openapi_test openapi_test.cpp pealab_server pealab_db)

@@ -217,6 +217,22 @@ TEST(Encodings, LargeCsvRoundTripsBitForBit) {
   EXPECT_EQ(row, t.rows());
 }
 
+// A channel shorter than t (a store whose channels differ in length: damaged or edited by hand)
+// gives as many CSV rows as the shortest column, as write_csv always did: no column is read
+// beyond its end, small or large (in pieces).
+TEST(Encodings, CsvStopsAtTheShortestColumn) {
+  for (const std::size_t rows : {std::size_t{10}, std::size_t{200'000}}) {
+    TraceTable t;
+    t.names = {"t", "x"};
+    t.columns.resize(2);
+    for (std::size_t i = 0; i < rows; ++i) t.columns[0].push_back(static_cast<double>(i));
+    t.columns[1] = {1.5, 2.5, 3.5};
+    const std::string csv = to_csv(t);
+    EXPECT_TRUE(csv == "t,x\n0,1.5\n1,2.5\n2,3.5\n")
+        << rows << " rows of t: " << csv.size() << " bytes, beginning " << csv.substr(0, 60);
+  }
+}
+
 // The .mat's `pealab` struct as MATLAB and Octave read it: channels a cellstr, metrics with
 // diagnostics a struct (its warnings a cellstr), numbers and NaN for null.
 TEST(Encodings, MatMetaHasCellstrChannelsAndDiagnosticsStruct) {
