@@ -67,11 +67,6 @@ void PeaStage::reset_equilibrium(double u) noexcept {
   hysteresis_.reset(0.0);
 }
 
-void PeaStage::apply_input(double u) noexcept {
-  hysteresis_.apply(u - u_);
-  u_ = u;
-}
-
 PeaStage::State PeaStage::rhs(const State& s, const Input& q) const noexcept {
   const double u = q[0], w = q[1], d = q[2];
   const double c = dp_ * (p_[kG1] * (s[2] - u) + p_[kG2] * (s[3] - u));

@@ -39,7 +39,10 @@ class PeaStage {
   /// At rest in equilibrium for the held voltage u (plant-and-paper.md §3): x = dp u, v = 0, w = 0, z_i = u.
   void reset_equilibrium(double u) noexcept;
   /// Applies a new held input u (V): the Bouc-Wen jump for u - u_prev (plant-and-paper.md §2 step 4).
-  void apply_input(double u) noexcept;
+  void apply_input(double u) noexcept {
+    hysteresis_.apply(u - u_);
+    u_ = u;
+  }
   /// Integrates one sample of length h with the held input and disturbance d (um/s^2): the
   /// precomputed RK4 map (rebuilt when h changes, so a constant h never recomputes it).
   void integrate(double h, double d) noexcept {
