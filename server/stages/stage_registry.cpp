@@ -157,7 +157,10 @@ std::vector<StageConfig> load_stages_file(const std::string& path) {
   try {
     j = pealab::json::parse_body(ss.str());
   } catch (const ConfigError& e) {
-    throw ConfigError(e.field(), std::string("invalid JSON in '") + path + "': " + e.what());
+    // e.what() is "field: message"; the rethrown error carries the field once, before the file.
+    std::string msg = e.what();
+    if (!e.field().empty() && msg.starts_with(e.field() + ": ")) msg.erase(0, e.field().size() + 2);
+    throw ConfigError(e.field(), std::string("invalid JSON in '") + path + "': " + msg);
   } catch (const json::exception& e) {
     throw ConfigError("", std::string("invalid JSON in '") + path + "': " + e.what());
   }

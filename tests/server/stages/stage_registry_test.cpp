@@ -5,6 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <fstream>
+
 #include "json/experiment_json.hpp"
 #include "stages/stage_backend.hpp"
 
@@ -132,6 +135,24 @@ TEST(StageRegistry, DuplicateNamesAndEmptyListsAreRefused) {
   EXPECT_EQ(error_after("/stages/1/name", "bench-1"),
             "stages[1].name: duplicate stage name \"bench-1\" (also stages[0])");
   EXPECT_EQ(error_after("/stages", json::array()).rfind("stages: expected an array of 1 to 64", 0), 0u);
+}
+
+TEST(StageRegistry, ATruncatedFileNamesTheFieldOnceAndTheFile) {
+  const std::string path = ::testing::TempDir() + "stages_truncated.json";
+  {
+    std::ofstream f(path);
+    f << R"({"stages": [{"name": "bench-1", "backend")";
+  }
+  try {
+    load_stages_file(path);
+    ADD_FAILURE() << "a truncated file parsed";
+  } catch (const pealab::json::ConfigError& e) {
+    const std::string msg = e.what();
+    EXPECT_EQ(e.field(), "stages[0].backend");
+    EXPECT_EQ(msg.rfind("stages[0].backend: invalid JSON in '" + path + "': invalid JSON at byte 42", 0), 0u) << msg;
+    EXPECT_EQ(msg.find("stages[0]", 1), std::string::npos) << "the field is named twice: " << msg;
+  }
+  std::remove(path.c_str());
 }
 
 TEST(StageRegistry, ARampFasterThanMaxSlewIsRefused) {
