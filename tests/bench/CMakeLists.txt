@@ -8,3 +8,11 @@ target_link_libraries(control_bench PRIVATE pealab_core benchmark::benchmark)
 # store/read/window medians, bit-for-bit read-back. Run: build/tests/bench/trace_store_bench
 add_executable(trace_store_bench trace_store_bench.cpp)
 target_link_libraries(trace_store_bench PRIVATE pealab_server)
+
+# The Numba reference loop (numba_step_loop.py) transliterated to C++, as built here (x86-64
+# baseline, no contraction: the Numba loop's trace bit for bit) and with -march=native
+# -ffast-math (what a compiler may do with the same loop when rounding is free). Run by
+# step_loop_vs_numba.py --cpp build/tests/bench/cpp_step_loop.
+add_executable(cpp_step_loop cpp_step_loop.cpp)
+add_executable(cpp_step_loop_fastmath cpp_step_loop.cpp)
+target_compile_options(cpp_step_loop_fastmath PRIVATE -march=native -ffast-math)
