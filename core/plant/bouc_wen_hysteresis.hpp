@@ -27,7 +27,7 @@ class BoucWenHysteresis {
   double w_ = 0.0;
 };
 
-// Inline: the step loop calls it once a sample (on its critical path).
+// Inline: the step loop calls it every sample (a call there spills the loop's live registers).
 // Solution after path length L of dw/dp = s*Ad - k*w from w0: w_inf + (w0 - w_inf)*exp(-k*L),
 // in the expm1 form for accuracy with ~1e-4 V increments; k -> 0 gives the linear limit.
 // w_inf = s*Ad/k is passed in (the sign flip of a quotient is exact, so it is computed once).
