@@ -53,6 +53,7 @@ struct ServeOptions {
   std::size_t max_connections = 256;
   std::size_t max_connections_per_ip = 32;
   double ws_budget_mb = 64;
+  double answer_budget_mb = 512;
   bool generate_token = false;
   double max_values = 40e6;
   double max_response_values = 10e6;
@@ -356,6 +357,7 @@ int serve(const ServeOptions& o) {
     limits.max_connections = o.max_connections;
     limits.max_connections_per_ip = o.max_connections_per_ip;
     limits.ws_budget_bytes = static_cast<std::size_t>(o.ws_budget_mb * 1024 * 1024);
+    limits.answer_budget_bytes = static_cast<std::size_t>(o.answer_budget_mb * 1024 * 1024);
     http::Server server(api, limits, log, o.threads, pools);
     const auto ep = server.listen(addr.to_string(), port);
     server.start();
@@ -436,6 +438,11 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--ws-budget-mb", o->ws_budget_mb,
                   "MiB of WebSocket messages held for all viewers together; beyond, frames drop and the slowest "
                   "viewer is closed")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 65536.0));
+  cmd->add_option("--answer-budget-mb", o->answer_budget_mb,
+                  "MiB of HTTP answers being written, all clients together; beyond, trace and compare requests get "
+                  "503 + Retry-After until slow readers have taken theirs (or their writes time out)")
       ->capture_default_str()
       ->check(CLI::Range(1.0, 65536.0));
   cmd->add_flag("--generate-token", o->generate_token,

@@ -29,6 +29,10 @@ struct SessionLimits {
   /// least this often: a slowloris client trickling bytes keeps a slot for this long, not 30 s.
   std::chrono::milliseconds header_progress_timeout{5000};
   std::chrono::seconds write_timeout{30};
+  /// Bytes of answers being written, all connections together: while more are held (for
+  /// clients that read slowly or not at all), a request of the large-answer lane gets 503 +
+  /// Retry-After, so slow readers cannot make the server hold answer after answer.
+  std::size_t answer_budget_bytes = std::size_t{512} << 20;
   std::size_t ws_queue_frames = 8;            ///< trace frames queued per viewer before old ones drop
   std::chrono::milliseconds frame_period{33}; ///< ~30 frames per second
   std::size_t ws_max_frame_rows = 20000;      ///< rows in one frame at most
@@ -47,6 +51,7 @@ struct ServerContext {
   SessionLimits limits;
   std::shared_ptr<spdlog::logger> log;
   std::atomic<std::size_t> connections{0};
+  std::atomic<std::size_t> answer_bytes{0};  ///< bodies being written now (limits.answer_budget_bytes)
   WorkPool* light = nullptr;  ///< database work of one request (null: run inline)
   WorkPool* heavy = nullptr;  ///< traces, comparisons, stored WebSocket replays (null: inline)
   WorkPool* frames = nullptr; ///< live WebSocket frames, serialised off the network threads (null: inline)

@@ -39,10 +39,26 @@ Response busy(const WorkPool& pool) {
   r.headers.emplace_back("Retry-After", "1");
   return r;
 }
+// More answer bytes are being written than the budget (SessionLimits::answer_budget_bytes).
+bool over_answer_budget(const ServerContext& ctx) { return ctx.answer_bytes.load() > ctx.limits.answer_budget_bytes; }
+
+Response answers_waiting(const ServerContext& ctx) {
+  auto r = Response::error(503, "the server is busy (more than " + std::to_string(ctx.limits.answer_budget_bytes >> 20) +
+                                    " MiB of answers are waiting for clients to read them): retry shortly");
+  r.headers.emplace_back("Retry-After", "1");
+  return r;
+}
 }  // namespace
 
 HttpSession::HttpSession(net::ip::tcp::socket&& socket, std::shared_ptr<ServerContext> ctx, ConnectionSlot slot)
     : stream_(std::move(socket)), ctx_(std::move(ctx)), slot_(std::move(slot)) {}
+
+HttpSession::~HttpSession() { release_answer(); }
+
+void HttpSession::release_answer() noexcept {
+  ctx_->answer_bytes.fetch_sub(held_);
+  held_ = 0;
+}
 
 void HttpSession::run() {
   net::dispatch(stream_.get_executor(), beast::bind_front_handler(&HttpSession::do_read, shared_from_this()));
@@ -203,6 +219,10 @@ void HttpSession::handle(BeastRequest breq) {
     return;
   }
   req.body = std::move(breq.body());
+  // Answers already held for clients still reading them (or not reading at all) bound what a
+  // new large answer may add: checked here and again when its job starts (it may have waited).
+  const bool large = lane == Lane::kHeavy;
+  if (large && over_answer_budget(*ctx_)) return send(answers_waiting(*ctx_), keep_alive, head);
   // The answer may come from another thread (a pool, or the worker that applied a live tuning
   // change): come back to this session's strand to write.
   auto respond = [self = shared_from_this(), keep_alive, head](Response res) {
@@ -211,7 +231,8 @@ void HttpSession::handle(BeastRequest breq) {
     });
   };
   if (!pool) return service.handle(req, std::move(respond));
-  auto job = [self = shared_from_this(), req = std::move(req), respond]() mutable {
+  auto job = [self = shared_from_this(), req = std::move(req), respond, large]() mutable {
+    if (large && over_answer_budget(*self->ctx_)) return respond(answers_waiting(*self->ctx_));
     try {
       self->ctx_->service.handle(req, respond);
     } catch (const std::exception& e) {
@@ -238,6 +259,9 @@ void HttpSession::send(Response res, bool keep_alive, bool head) {
   ctx_->log->info("http method={} path={} status={} bytes={} ms={:.2f}", method_, target_, status_, bytes,
                   std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started_).count());
   answer_ = out;
+  release_answer();
+  held_ = out->body().size();
+  ctx_->answer_bytes.fetch_add(held_);
   stream_.expires_after(ctx_->limits.write_timeout);
   bhttp::async_write(stream_, *out,
                      beast::bind_front_handler(&HttpSession::on_write, shared_from_this(), out->need_eof()));
@@ -245,6 +269,7 @@ void HttpSession::send(Response res, bool keep_alive, bool head) {
 
 void HttpSession::on_write(bool close, beast::error_code ec, std::size_t) {
   out_.reset();
+  release_answer();
   if (answer_) {  // a large body's buffer serves the next large answer (http/buffer_pool.hpp)
     BufferPool::shared().give(std::move(answer_->body()));
     answer_.reset();

@@ -23,6 +23,7 @@ namespace pealab::http {
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
  public:
   HttpSession(boost::asio::ip::tcp::socket&& socket, std::shared_ptr<ServerContext> ctx, ConnectionSlot slot);
+  ~HttpSession();  ///< releases what its answer held of the answer budget
   void run();
 
  private:
@@ -41,6 +42,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void on_write(bool close, boost::beast::error_code ec, std::size_t bytes);
   void do_close();
   void do_drain();
+  void release_answer() noexcept;
 
   boost::beast::tcp_stream stream_;
   boost::beast::flat_buffer buffer_;
@@ -49,6 +51,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   std::optional<boost::beast::http::request_parser<boost::beast::http::string_body>> parser_;
   std::shared_ptr<void> out_;  // the response being written
   std::shared_ptr<boost::beast::http::response<boost::beast::http::string_body>> answer_;  // its body goes back to BufferPool
+  std::size_t held_ = 0;  // bytes of answer_ counted in ctx_->answer_bytes
   std::shared_ptr<std::array<char, 16384>> drain_;
   std::size_t drained_ = 0;
   std::chrono::steady_clock::time_point header_deadline_;  // the whole-header limit
