@@ -529,16 +529,6 @@ std::int64_t RunStore::create_run(const NewRun& run) {
       Need::kNewWork);
 }
 
-bool RunStore::set_provenance(std::int64_t id, const std::string& preset) {
-  return write([&](Connection& c) {
-    c.prepare("UPDATE runs SET preset = ?2, tune_job = (SELECT tune_job FROM presets WHERE name = ?2) WHERE id = ?1")
-        .bind(1, id)
-        .bind(2, preset)
-        .exec();
-    return c.changes() > 0;
-  }, Need::kData);
-}
-
 std::optional<RunRow> RunStore::update_run_meta(std::int64_t id, const std::optional<std::vector<std::string>>& tags,
                                                 const std::optional<std::string>& note) {
   if (tags && tags->size() > kMaxTags) throw std::invalid_argument("at most " + std::to_string(kMaxTags) + " tags");

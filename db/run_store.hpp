@@ -407,10 +407,6 @@ class RunStore {
   /// (nullopt: saved by a user).
   void save_preset(const std::string& name, const std::string& controller, const std::string& params_json,
                    std::optional<std::int64_t> tune_job = std::nullopt);
-  /// Records the gain preset a run's params came from (and so the tuning job that wrote it, from
-  /// presets.tune_job), for a run created without (POST /api/runs resolves the preset before the
-  /// run manager stores the row). False when there is no such run.
-  bool set_provenance(std::int64_t id, const std::string& preset);
   /// Sets a run's tags (replacing them; deduplicated) and/or its note, at any status. Returns the
   /// updated run, or nullopt when there is no such run. Throws std::invalid_argument beyond the
   /// limits above (the edge checks them first, naming the field).

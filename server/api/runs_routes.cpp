@@ -63,9 +63,12 @@ Response create_run(const Deps& d, const Request& req) {
   }
   std::int64_t id = 0;
   try {
-    std::vector<std::string> warnings;  // stored with the row: a fast run cannot end before them
-    for (const auto& w : sub.warnings) warnings.push_back(w.dump());
-    id = d.runs.submit(cfg, pace, std::move(warnings));
+    // Stored with the row, in its creating transaction: the warnings (a fast run cannot end
+    // before them) and the provenance, the gain preset (and so the tuning job) the params came from.
+    runs::SubmitNotes notes;
+    for (const auto& w : sub.warnings) notes.warnings.push_back(w.dump());
+    notes.preset = sub.preset;
+    id = d.runs.submit(cfg, pace, std::move(notes));
   } catch (const runs::StageUnavailable& e) {  // busy, e-stopped or held
     auto r = Response::json(409, {{"error", e.what()}, {"field", "backend.name"}, {"stage", e.stage()},
                                   {"run_id", e.run_id() > 0 ? Json(e.run_id()) : Json(nullptr)}});
@@ -74,13 +77,6 @@ Response create_run(const Deps& d, const Request& req) {
     auto r = Response::error(503, e.what());
     r.headers.emplace_back("Retry-After", "5");
     return r;
-  }
-  // Provenance: the gain preset (and so the tuning job) the params came from, kept with the run.
-  if (!sub.preset.empty()) {
-    try {
-      d.store.set_provenance(id, sub.preset);
-    } catch (const std::exception&) {  // the run is queued: failing the answer now would invite a duplicate
-    }
   }
   Json answer = {{"id", id}, {"status", "queued"}, {"scenario", sub.config.scenario}, {"warnings", sub.warnings}};
   if (!sub.preset.empty()) answer["preset"] = sub.preset;

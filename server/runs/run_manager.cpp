@@ -31,9 +31,9 @@ int RunManager::start(const std::string& reason) {
   return n;
 }
 
-std::int64_t RunManager::submit(const ExperimentConfig& cfg, Pace pace, std::vector<std::string> warnings) {
-  if (cfg.backend.type == "stage") return stages_->submit(cfg, std::move(warnings));
-  return queue_.submit(cfg, pace, std::move(warnings));
+std::int64_t RunManager::submit(const ExperimentConfig& cfg, Pace pace, SubmitNotes notes) {
+  if (cfg.backend.type == "stage") return stages_->submit(cfg, std::move(notes));
+  return queue_.submit(cfg, pace, std::move(notes));
 }
 
 std::pair<std::int64_t, std::vector<std::int64_t>> RunManager::submit_suite(const std::string& kind,

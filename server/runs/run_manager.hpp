@@ -48,8 +48,8 @@ class RunManager {
   /// Stores the run as queued and enqueues it; returns its id. Throws QueueFull. A run on a stage
   /// (backend.type "stage") is not queued: it claims its stage (StageUnavailable when another
   /// run holds it, or it is e-stopped or held) and starts at once on its own real-time thread.
-  /// `warnings`: payloads of warning events stored with the new row (db::NewRun::warnings).
-  std::int64_t submit(const ExperimentConfig& cfg, Pace pace, std::vector<std::string> warnings = {});
+  /// `notes`: the warning events and the gain preset stored with the new row.
+  std::int64_t submit(const ExperimentConfig& cfg, Pace pace, SubmitNotes notes = {});
   /// Stores a suite and all its runs (one transaction) and enqueues them, all or none.
   std::pair<std::int64_t, std::vector<std::int64_t>> submit_suite(const std::string& kind, const std::string& gains,
                                                                   const std::vector<BatchJob>& jobs);

@@ -10,8 +10,10 @@ namespace pealab::runs {
 using Json = nlohmann::json;
 using Outcome = ParamResult::Outcome;
 
-db::NewRun run_row(const ExperimentConfig& cfg, Pace pace) {
+db::NewRun run_row(const ExperimentConfig& cfg, Pace pace, SubmitNotes notes) {
   db::NewRun r;
+  r.warnings = std::move(notes.warnings);
+  if (!notes.preset.empty()) r.preset = std::move(notes.preset);
   r.name = cfg.name;
   r.scenario = cfg.scenario;
   r.pace = to_string(pace);
@@ -81,7 +83,7 @@ void RunQueue::enqueue_locked(std::shared_ptr<LiveRun> run) {
   queue_.push_back(std::move(run));
 }
 
-std::int64_t RunQueue::submit(const ExperimentConfig& cfg, Pace pace, std::vector<std::string> warnings) {
+std::int64_t RunQueue::submit(const ExperimentConfig& cfg, Pace pace, SubmitNotes notes) {
   {
     std::lock_guard lock(mutex_);
     if (stopping_) throw QueueFull("the server is shutting down");
@@ -91,9 +93,7 @@ std::int64_t RunQueue::submit(const ExperimentConfig& cfg, Pace pace, std::vecto
   }
   std::int64_t id = 0;
   try {
-    db::NewRun row = run_row(cfg, pace);
-    row.warnings = std::move(warnings);
-    id = writer_.store().create_run(row);
+    id = writer_.store().create_run(run_row(cfg, pace, std::move(notes)));
   } catch (...) {
     std::lock_guard lock(mutex_);
     --reserved_;

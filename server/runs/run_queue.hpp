@@ -29,8 +29,15 @@ class QueueFull : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// The row `create_run` stores for a config.
-db::NewRun run_row(const ExperimentConfig& cfg, Pace pace);
+/// What a submission stores with its new row besides the config, in the row's creating
+/// transaction (so a crash right after the answer cannot leave the run without them).
+struct SubmitNotes {
+  std::vector<std::string> warnings;  ///< payloads of warning events (db::NewRun::warnings)
+  std::string preset;                 ///< the gain preset the params came from ("": none)
+};
+
+/// The row `create_run` stores for a config, with its notes.
+db::NewRun run_row(const ExperimentConfig& cfg, Pace pace, SubmitNotes notes = {});
 
 /// One run of a suite: its config, a JSON descriptor stored with the suite, and what to compute
 /// from the finished experiment (stored as the run's finals).
@@ -63,7 +70,7 @@ class RunQueue {
   void start();
 
   /// Stores the run as queued and enqueues it; returns its id. Throws QueueFull.
-  std::int64_t submit(const ExperimentConfig& cfg, Pace pace, std::vector<std::string> warnings = {});
+  std::int64_t submit(const ExperimentConfig& cfg, Pace pace, SubmitNotes notes = {});
   /// Stores a suite and all its runs (one transaction) and enqueues them, all or none.
   std::pair<std::int64_t, std::vector<std::int64_t>> submit_suite(const std::string& kind, const std::string& gains,
                                                                   const std::vector<BatchJob>& jobs);

@@ -66,7 +66,7 @@ void StageRunner::reap_locked() {
   }
 }
 
-std::int64_t StageRunner::submit(const ExperimentConfig& cfg, std::vector<std::string> warnings) {
+std::int64_t StageRunner::submit(const ExperimentConfig& cfg, SubmitNotes notes) {
   const std::string& name = cfg.backend.stage;
   const stages::StageConfig* stage = registry_ ? registry_->find(name) : nullptr;
   if (!stage) throw std::invalid_argument("unknown stage '" + name + "'");
@@ -89,9 +89,7 @@ std::int64_t StageRunner::submit(const ExperimentConfig& cfg, std::vector<std::s
   if (auto busy = registry_->claim(name, 0)) throw StageBusyError(busy->stage, busy->run_id);
   std::int64_t id = 0;
   try {
-    db::NewRun row = run_row(cfg, Pace::kRealtime);
-    row.warnings = std::move(warnings);
-    id = writer_.store().create_run(row);
+    id = writer_.store().create_run(run_row(cfg, Pace::kRealtime, std::move(notes)));
   } catch (...) {
     registry_->release(name, 0);
     throw;

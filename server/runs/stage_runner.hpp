@@ -86,7 +86,7 @@ class StageRunner {
   /// Claims the stage and starts the run on its own thread; returns its id. Throws
   /// std::invalid_argument (unknown stage), json::ConfigError("dt", below the stage's min_dt),
   /// StageUnavailable (busy, e-stopped, held), QueueFull (shutting down).
-  std::int64_t submit(const ExperimentConfig& cfg, std::vector<std::string> warnings = {});
+  std::int64_t submit(const ExperimentConfig& cfg, SubmitNotes notes = {});
   /// A running stage run stops at its next sample and ramps (kStopping).
   StopOutcome stop(std::int64_t id, const std::string& reason);
   std::shared_ptr<LiveRun> find(std::int64_t id) const;

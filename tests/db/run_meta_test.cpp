@@ -76,13 +76,6 @@ TEST(RunMeta, PresetAndTheTuneJobThatWroteItAreStoredWithTheRun) {
   e.preset = "lab 1";
   EXPECT_FALSE(s.get_run(s.create_run(e))->tune_job);
   EXPECT_EQ(s.get_run(ia)->tune_job, job);
-  // Recorded after the row (POST /api/runs): the same columns.
-  const auto late = s.create_run(row("recorded after"));
-  s.save_preset("lab 2", "pid_dob", R"({"kp":4})", job);
-  EXPECT_TRUE(s.set_provenance(late, "lab 2"));
-  EXPECT_EQ(s.get_run(late)->preset, "lab 2");
-  EXPECT_EQ(s.get_run(late)->tune_job, job);
-  EXPECT_FALSE(s.set_provenance(late + 1000, "lab 2"));
   // The list carries the same provenance.
   RunFilter f;
   f.q = "from the job";

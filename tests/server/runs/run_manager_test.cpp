@@ -8,6 +8,7 @@
 #include <future>
 #include <thread>
 
+#include "control/controller.hpp"
 #include "db/temp_db.hpp"
 
 using namespace pealab;
@@ -72,6 +73,30 @@ TEST(RunManager, FastRunsCompleteAndAreStoredWithTraces) {
   const auto ev = store.events(ids[0]);
   ASSERT_EQ(ev.size(), 3u);  // queued, running, completed
   EXPECT_EQ(ev[1].payload_json, R"({"status":"running"})");
+}
+
+// The notes of a submission (its warnings and the gain preset its params came from) are in the
+// row from the moment it exists: stored by the transaction that creates it, not after.
+TEST(RunManager, ANewRowCarriesItsPresetAndWarnings) {
+  test::TempDb tmp;
+  db::RunStore store(tmp.path());
+  store.save_preset("lab 1", "pid_dob", R"({"kp":3})");
+  runs::RunManager m(store, opts(1));
+  runs::SubmitNotes notes;
+  notes.warnings.push_back(R"({"field":"dt","message":"a test warning"})");
+  notes.preset = "lab 1";
+  auto cfg = sine(0.2);
+  cfg.controller.type = "pid_dob";
+  cfg.controller.params = default_params(*find_controller("pid_dob"));
+  // Not started: the row is read before any worker could touch it.
+  const auto id = m.submit(cfg, runs::Pace::kFast, std::move(notes));
+  const auto row = store.get_run(id);
+  ASSERT_TRUE(row);
+  EXPECT_EQ(row->preset, "lab 1");
+  bool warned = false;
+  for (const auto& e : store.events(id)) warned = warned || e.payload_json.find("a test warning") != std::string::npos;
+  EXPECT_TRUE(warned);
+  EXPECT_FALSE(store.get_run(m.submit(sine(0.2), runs::Pace::kFast))->preset);
 }
 
 TEST(RunManager, DivergedRunsSayWhy) {
